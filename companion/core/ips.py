@@ -1,10 +1,10 @@
-"""Image processing system (IPS): paper Algorithm 2, exact, and fast enough for 640x480.
+"""Image processing system (IPS): paper Algorithm 2, exact, with compiled kernels.
 
 Steps, as in the paper: F = R - G/G_G - B/G_B (signed, exact rational arithmetic), binary =
 F >= K_T, erosion with a square kernel, then the virtual target point (VTP) = centroid of the
-eroded path pixels inside an annulus around the image centre, limited to a
-sector of total width Theta around the previous VTP bearing; the end marker = centroid of all
-pixels that survive an erosion of the binary image with a disc.
+eroded path pixels inside an annulus around the image centre, limited to a sector of total
+width Theta around the previous VTP bearing; the end marker = centroid of all pixels that
+survive an erosion of the binary image with a disc.
 
 Conventions: e_x = -(row - row_c) (image up = body forward), e_y = col - col_c (image right =
 body right), bearing_rad = atan2(e_y, e_x). Pixel sizes in :class:`IpsParams` hold for
@@ -13,18 +13,11 @@ Morphology as in MATLAB, which the authors' model uses: pixels outside the image
 nothing, an even k x k kernel has its origin at 0-based index (k - 1) // 2, and the disc is
 {dx^2 + dy^2 <= floor(r^2)}.
 
-Speed, with results identical to the plain algorithm (the tests compare the two):
-- the colour test is exact integer arithmetic in cv2 (G_G = G_B = 2: 2R - G - B >= 2 K_T);
-- the VTP reads the eroded mask only at the annulus pixels, pre-sorted by bearing, so a sector
-  is one slice;
-- the disc erosion never runs with its full kernel: a sparse star of rim points (a necessary
-  condition) rejects the 10 cm line; where pixels pass, the exact answer comes from an erosion
-  by the end points of the disc rows (exact while each row holds one run) or from an exact
-  Euclidean distance transform of a small window;
-- on large frames a colour grid (spacing <= the square kernel) is tested first: a pixel the
-  square erosion keeps has a red grid point in its kernel, so the colour test and the erosion
-  run on bands around red grid points only (elsewhere they are provably 0), and the star test
-  runs on a grid of the binary image.
+Speed, with results identical to the plain algorithm (the tests compare the two): the
+per-pixel work runs in :mod:`companion.core.kernels` (numba); cv2.split de-interleaves the
+colour planes; the VTP reads the eroded mask only at the annulus pixels, pre-sorted by
+bearing, so a sector is one slice; the disc erosion is decided exactly only where a star of
+rim points of the disc (a necessary condition) holds, which rejects the 10 cm line.
 """
 
 from __future__ import annotations
@@ -33,29 +26,19 @@ import bisect
 import math
 from dataclasses import dataclass
 from fractions import Fraction
-from typing import Any, cast
+from typing import cast
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from companion.core import kernels
 from companion.core.params import IpsParams
 
 TWO_PI = 2.0 * math.pi
-_GRID_MIN_PIXELS = 50_000  # frames this large use the colour grid and bands
-_BAND_GRID_PX = 8  # spacing of the colour grid (also capped by the square kernel side)
-_BAND_STRIPS = 16  # grid strips per band chunk (each band costs a handful of cv2 calls)
-_BAND_WASTE_PX = 16_000  # merge neighbouring bands when that covers at most this much more
-_SPLIT_MIN_PIXELS = 8000  # from this size the int16 plane path beats cv2.transform
-_BOX_MIN_KERNEL = 16  # square erosions this large run as running box sums
-_DT_MAX_PIXELS = 4000  # distance transform straight away on windows up to this size
-_STAR_POINTS = 16  # rim points of the pre-test: rejects lines narrower than ~0.98 x 2r
-# cv2.transform's exact fixed-point path (OpenCV core/src/matmul.simd.hpp, transform_8u):
-# integer coefficients with |m0|, |m1| < 32 and |m2|, |bias| < 8192 give exact integer sums.
-_FIXED_LIMITS = (31, 31, 8191, 8191)
+_STAR_POINTS = 8  # rim points of the pre-test: rejects lines narrower than ~0.92 x 2r
 
 U8 = NDArray[np.uint8]
-Rect = tuple[int, int, int, int]  # row0, row1, col0, col1 (half-open, image coordinates)
 Sums = tuple[int, int, int]  # pixel count, sum of rows, sum of cols
 
 
@@ -83,11 +66,6 @@ class IpsResult:
     marker_checked: bool  # detect_marker was requested
 
 
-def _u8(a: Any) -> U8:
-    """cv2's results typed as what they are here."""
-    return cast(U8, a)
-
-
 def wrap_rad(angle_rad: float) -> float:
     """The angle in [-pi, pi)."""
     return (angle_rad + math.pi) % TWO_PI - math.pi
@@ -98,49 +76,32 @@ def colour_coefficients(params: IpsParams) -> tuple[int, int, int, int] | None:
     inv_g, inv_b = 1 / Fraction(params.green_divisor), 1 / Fraction(params.blue_divisor)
     lcm = math.lcm(inv_g.denominator, inv_b.denominator)
     coef = (Fraction(lcm), inv_g * lcm, inv_b * lcm, Fraction(lcm * params.threshold))
-    if any(abs(c) > lim for c, lim in zip(coef, _FIXED_LIMITS, strict=True)):
+    if any(abs(c) > kernels.EXACT_COEFFICIENT for c in coef):
         return None
     return int(coef[0]), int(coef[1]), int(coef[2]), int(coef[3])
 
 
-def disc_ends(half: list[int]) -> U8:
-    """Kernel of the end points of the disc rows with half-widths ``half`` (d = -r..r)."""
-    r = len(half) // 2
-    ends = np.zeros((2 * r + 1, 2 * r + 1), np.uint8)
-    for d, wd in enumerate(half):
-        ends[d, r - wd] = ends[d, r + wd] = 1
-    return ends
-
-
-def star_kernel(radius2: float, points: int) -> U8:
-    """The farthest pixel with dx^2 + dy^2 <= radius2 along each of ``points`` rays."""
+def star_offsets(radius2: float, points: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
+    """(dy, dx): the farthest pixel with dx^2 + dy^2 <= radius2 along each of ``points`` rays."""
     n = math.isqrt(math.floor(radius2))
-    star = np.zeros((2 * n + 1, 2 * n + 1), np.uint8)
+    star: set[tuple[int, int]] = set()
     for i in range(points):
         a = TWO_PI * i / points
         for rad in np.arange(n, -0.25, -0.25).tolist():
             dy, dx = round(rad * math.sin(a)), round(rad * math.cos(a))
             if dx * dx + dy * dy <= radius2:
-                star[dy + n, dx + n] = 1
+                star.add((dy, dx))
                 break
-    return star
-
-
-def grid_sample(img: U8, g: int, rows: NDArray[np.intp], cols: NDArray[np.intp]) -> U8:
-    """``img`` at grid ``rows`` x ``cols`` (0, g, 2g, ... and the last one)."""
-    h, w = img.shape[:2]
-    if h % g or w % g:
-        return np.ascontiguousarray(img[rows][:, cols])
-    out = np.empty((rows.size, cols.size, *img.shape[2:]), np.uint8)
-    out[:-1, :-1] = cv2.resize(img, (w // g, h // g), interpolation=cv2.INTER_NEAREST)
-    out[-1, :-1] = img[h - 1, ::g]
-    out[:-1, -1] = img[::g, w - 1]
-    out[-1, -1] = img[h - 1, w - 1]
-    return out
+    dy, dx = np.array(sorted(star), np.intp).T
+    return np.ascontiguousarray(dy), np.ascontiguousarray(dx)
 
 
 class ImageProcessor:
-    """Paper Algorithm 2 on ``width_px`` x ``height_px`` RGB frames; remembers the last bearing."""
+    """Paper Algorithm 2 on ``width_px`` x ``height_px`` RGB frames; remembers the last bearing.
+
+    Construction compiles the kernels (or loads them from numba's cache), so the first frame
+    is as fast as the others.
+    """
 
     def __init__(self, params: IpsParams, width_px: int, height_px: int) -> None:
         if int(width_px) < 8 or int(height_px) < 8:
@@ -154,39 +115,28 @@ class ImageProcessor:
         self.centre_rc = ((h - 1) / 2.0, (w - 1) / 2.0)
         self.r_min_px = params.r_min_px * scale
         self.r_max_px = params.r_max_px * scale
-        k = round(params.erosion_px * scale) if params.erosion_px > 0 else 0
-        self._k, self._anchor = k, (k - 1) // 2
-        self._kernel = np.ones((k, k), np.uint8) if k > 1 else None
+        self._k = k = round(params.erosion_px * scale) if params.erosion_px > 0 else 0
+        self._anchor = (k - 1) // 2
         radius = params.marker_erosion_radius_px * scale
-        self._r2 = r2 = math.floor(radius * radius + 1e-9)
-        self._r = r = math.isqrt(r2)
-        self._ends = disc_ends([math.isqrt(r2 - d * d) for d in range(-r, r + 1)])
+        r2 = math.floor(radius * radius + 1e-9)
+        r = math.isqrt(r2)
+        half = [math.isqrt(r2 - d * d) for d in range(-r, r + 1)]  # the disc's rows
+        self._half = np.array(half, np.intp)
+        self._log2 = np.array([(2 * wd + 1).bit_length() - 1 for wd in half], np.intp)
+        self._star = star_offsets(r2, _STAR_POINTS)
         self._coef = colour_coefficients(params)
-        self._matrix: NDArray[np.float32] | None = None
-        if self._coef is not None:
-            a, b, c, d = self._coef
-            self._matrix = np.zeros((3, 4), np.float32)
-            self._matrix[0] = (a, -b, -c, 1 - d)  # first output: saturate(D + 1) > 0 <=> red
-        # Scalar operands of cv2.compare (its stubs list arrays only; a 1x1 array is 4x slower).
-        self._coef_thr: Any = float(self._coef[3]) if self._coef else 0.0
-        self._box_thr: Any = float(255 * k * k)
-        self._bin = np.zeros((h, w), np.uint8)  # binary image (exact where computed, else 0)
-        # Scratch memory reused every frame (fresh large arrays cost page faults).
-        self._u8 = np.empty((4, h * w), np.uint8)
-        self._i16 = np.empty((2, h * w), np.int16)
-        self._i32 = np.empty(h * w, np.int32)
-        self._rgb = np.empty(h * w * 3, np.uint8)
+        self._half_sum = params.green_divisor == params.blue_divisor == 2  # the paper's
         self._full_shape = (h, w, 3)
-        self._full_planes = (
-            [self._u8[i].reshape(h, w) for i in range(3)],
-            self._i16[0].reshape(h, w),
-            self._i16[1].reshape(h, w),
-        )
-        self._frame = np.zeros((h, w, 3), np.uint8)
+        # Scratch memory reused every frame (fresh large arrays cost page faults).
+        self._planes = tuple(np.empty((h, w), np.uint8) for _ in range(3))
+        self._bin = np.empty((h, w), np.uint8)
+        self._candidates = np.empty((h, w), np.uint8)
+        self._rows = np.empty((2, h * (w + max(k, 1) - 1)), np.uint8)
+        self._cols = np.empty((2, (h + max(k, 1) - 1) * w), np.uint8)
+        self._pyramid = np.empty(((2 * r + 1).bit_length(), h, w + 2 * r), np.uint8)
         self._init_annulus()
-        self._init_grid()
-        self._dirty: list[Rect] = []
         self._bearing: float | None = None
+        self.process(np.zeros(self._full_shape, np.uint8))  # compile or load the kernels
         self.reset()
 
     # ----------------------------------------------------------------- set-up
@@ -202,119 +152,33 @@ class ImageProcessor:
         self._ann_theta: list[float] = theta[order].tolist()
         self._ann_n = len(order)
         # Sorted by bearing and doubled, so a sector across +-pi is one slice.
-        self._ann_idx = np.tile((row * w + col).astype(np.intp)[order], 2)
-        rc1 = np.stack([row[order], col[order], np.ones(order.size)], axis=1)
-        self._ann_rc1 = np.tile(rc1, (2, 1))  # rows [row, col, 1]: one product gives all sums
-
-    def _init_grid(self) -> None:
-        """Grids for large frames; on small ones the star test runs on the binary image."""
-        h, w, k, r = self.height_px, self.width_px, self._k, self._r
-        gm = 4 if r >= 36 else 2  # the star must still reach past the 10 cm line (~0.85 r)
-        self._grid = gm if h * w >= _GRID_MIN_PIXELS and k >= 4 and r >= 18 else 0
-        if not self._grid:
-            self._star = star_kernel(self._r2, _STAR_POINTS)
-            return
-        # Star test on a grid of the binary image (spacing gm, plus the last row and column):
-        # a survivor's nearest grid point q is within (gm // 2) * sqrt(2) of it, so every grid
-        # point within rho of q lies in its disc and is red.
-        rho = math.sqrt(self._r2) - (gm // 2) * math.sqrt(2.0)
-        self._star = star_kernel((rho / gm) ** 2, _STAR_POINTS)
-        self._mr = np.unique(np.r_[0:h:gm, h - 1])
-        self._mc = np.unique(np.r_[0:w:gm, w - 1])
-        # Colour grid for the bands: spacing <= k, plus the last row and column.
-        g = self._band_grid = min(k, _BAND_GRID_PX)
-        self._gr, self._gc = np.unique(np.r_[0:h:g, h - 1]), np.unique(np.r_[0:w:g, w - 1])
-        self._strip_r0, self._strip_r1 = self._gr, np.r_[self._gr[1:], h]
-        self._cell_c1 = np.r_[self._gc[1:], w]
-        self._chunk_starts = np.arange(0, self._gr.size, _BAND_STRIPS)
-        n = (k - 1) // g + 1  # grid cells within k - 1 px of a red grid point
-        self._need = np.ones((2 * n + 1, 2 * n + 1), np.uint8)
+        self._ann_row = np.tile(row.astype(np.intp)[order], 2)
+        self._ann_col = np.tile(col.astype(np.intp)[order], 2)
+        self._ann_idx = self._ann_row * w + self._ann_col
 
     # ------------------------------------------------------------------ steps
-    def _binarize(self, rgb: U8, out: U8) -> None:
-        """out = 255 where R - G/G_G - B/G_B >= K_T, else 0 (exact)."""
-        if self._matrix is None or self._coef is None:  # no small integer form: float64
+    def _binarize(self, rgb: U8) -> U8:
+        """The binary image: 255 where R - G/G_G - B/G_B >= K_T, else 0 (exact)."""
+        if self._coef is None:  # no small integer form: float64
             p = self.params
             f = rgb[..., 0] - rgb[..., 1] / p.green_divisor - rgb[..., 2] / p.blue_divisor
-            out[...] = np.where(f >= p.threshold, 255, 0)
-        elif self._coef[:3] != (2, 1, 1) or out.size < _SPLIT_MIN_PIXELS:
-            first = cv2.extractChannel(cv2.transform(rgb, self._matrix), 0)
-            cv2.threshold(first, 0, 255, cv2.THRESH_BINARY, dst=out)
-        else:  # G_G = G_B = 2: 2R - G - B >= 2 K_T on int16 planes
-            if rgb.shape == self._full_shape:
-                planes, s16, t16 = self._full_planes
+            self._bin[...] = np.where(f >= p.threshold, 255, 0)
+        else:
+            red, green, blue = self._planes
+            cv2.split(rgb, [red, green, blue])
+            if self._half_sum:
+                kernels.binarize_half_sum(red, green, blue, self.params.threshold, self._bin)
             else:
-                shape, n = rgb.shape[:2], rgb.shape[0] * rgb.shape[1]
-                planes = [self._u8[i, :n].reshape(shape) for i in range(3)]
-                s16, t16 = self._i16[0, :n].reshape(shape), self._i16[1, :n].reshape(shape)
-                if not rgb.flags.c_contiguous:  # cv2.split is ~10x slower on strided input
-                    dense = self._rgb[: 3 * n].reshape(rgb.shape)
-                    np.copyto(dense, rgb)
-                    rgb = dense
-            red, green, blue = cv2.split(rgb, planes)
-            s = cv2.add(green, blue, dst=s16, dtype=cv2.CV_16S)
-            t = cv2.add(red, red, dst=t16, dtype=cv2.CV_16S)
-            cv2.compare(cv2.subtract(t, s, dst=t), self._coef_thr, cv2.CMP_GE, dst=out)
+                kernels.binarize(red, green, blue, *self._coef, self._bin)
+        return self._bin
 
-    def _binarize_rect(self, rect: Rect) -> None:
-        r0, r1, c0, c1 = rect
-        self._binarize(self._frame[r0:r1, c0:c1], self._bin[r0:r1, c0:c1])
-
-    def _window(self, out: Rect) -> Rect:
-        """``out`` grown by the disc radius, inside the image."""
-        r = self._r
-        return (
-            max(out[0] - r, 0),
-            min(out[1] + r, self.height_px),
-            max(out[2] - r, 0),
-            min(out[3] + r, self.width_px),
+    def _marker(self, binary: U8) -> Sums:
+        """(count, sum of rows, sum of cols) of the disc erosion's survivors (exact)."""
+        dy, dx = self._star
+        kernels.erode_points(binary, dy, dx, self._candidates)
+        return kernels.disc_survivors(
+            binary, self._half, self._log2, self._candidates, self._pyramid
         )
-
-    def _marker(self, out: Rect, ends_first: bool) -> Sums:
-        """Exact disc-erosion survivors inside ``out``: (count, sum of rows, sum of cols)."""
-        r0, r1, c0, c1 = out
-        if ends_first:
-            i0, i1, j0, j1 = self._window(out)
-            win = self._bin[i0:i1, j0:j1]  # holds every pixel of the discs of ``out``
-            cand = _u8(cv2.erode(win, self._ends))[r0 - i0 : r1 - i0, c0 - j0 : c1 - j0]
-            x, y, bw, bh = cv2.boundingRect(cand)  # a necessary condition for every image
-            if not bw:
-                return 0, 0, 0
-            padded = cv2.copyMakeBorder(win, 0, 0, 1, 1, cv2.BORDER_CONSTANT, value=0)
-            edges = cv2.bitwise_xor(padded[:, 1:], padded[:, :-1])
-            runs = cv2.reduce(edges, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S)
-            if int(runs.max()) <= 510 and c0 >= self._r and c1 <= self.width_px - self._r:
-                # One run per row: both ends of every disc row red => the whole row red.
-                pts = cv2.findNonZero(cand)
-                sx, sy = pts.reshape(-1, 2).sum(axis=0).tolist()
-                return len(pts), sy + len(pts) * r0, sx + len(pts) * c0
-            r0, r1, c0, c1 = r0 + y, r0 + y + bh, c0 + x, c0 + x + bw
-        # Exact Euclidean distance to the nearest 0 (none outside the image).
-        i0, i1, j0, j1 = self._window((r0, r1, c0, c1))
-        dist = cv2.distanceTransform(self._bin[i0:i1, j0:j1], cv2.DIST_L2, cv2.DIST_MASK_PRECISE)
-        inner = dist[r0 - i0 : r1 - i0, c0 - j0 : c1 - j0]
-        ys, xs = np.nonzero(inner > math.sqrt(self._r2 + 0.5))
-        return len(ys), int(ys.sum()) + len(ys) * r0, int(xs.sum()) + len(xs) * c0
-
-    def _survivors(self, star: U8, g: int) -> Sums:
-        """Exact survivors near the pixels (grid spacing g) that passed the star test."""
-        x, y, bw, bh = cv2.boundingRect(star)
-        if not bw:
-            return 0, 0, 0
-        out = (y, y + bh, x, x + bw)
-        if g > 1:  # the pixels whose nearest grid point lies in the box
-            h, w, g2 = self.height_px, self.width_px, g // 2
-            out = (
-                max(int(self._mr[y]) - g2, 0),
-                min(int(self._mr[y + bh - 1]) + g2 + 1, h),
-                max(int(self._mc[x]) - g2, 0),
-                min(int(self._mc[x + bw - 1]) + g2 + 1, w),
-            )
-            window = self._window(out)  # the binary image is exact only in the bands
-            self._binarize_rect(window)
-            self._dirty.append(window)
-        area = (out[1] - out[0] + 2 * self._r) * (out[3] - out[2] + 2 * self._r)
-        return self._marker(out, ends_first=area > _DT_MAX_PIXELS)
 
     def _vtp(self, mask: U8, centre: float | None) -> tuple[int, float, float, float]:
         """(count, mean row, mean col, sector width) of eroded path pixels in the sector."""
@@ -330,84 +194,12 @@ class ImageProcessor:
                 stop = n + bisect.bisect_right(th, hi - TWO_PI)
             else:
                 start, stop = bisect.bisect_left(th, lo), bisect.bisect_right(th, hi)
-        vals = mask.take(self._ann_idx[start:stop])
-        row_sum, col_sum, count = np.dot(vals, self._ann_rc1[start:stop]).tolist()  # x 255
+        count, row_sum, col_sum = kernels.sector_sums(
+            mask, self._ann_idx[start:stop], self._ann_row[start:stop], self._ann_col[start:stop]
+        )
         if not count:
             return 0, 0.0, 0.0, width
-        return round(count / 255), row_sum / count, col_sum / count, width
-
-    # -------------------------------------------------------- large frames
-    def _bands(self, need: U8) -> list[Rect]:
-        """Row bands covering the needed grid cells: chunks of strips, neighbours merged."""
-        on = need > 0
-        has = on.any(axis=1)
-        lo = np.where(has, self._gc[on.argmax(axis=1)], self.width_px)
-        hi = np.where(has, self._cell_c1[on.shape[1] - 1 - on[:, ::-1].argmax(axis=1)], 0)
-        top = np.where(has, self._strip_r0, self.height_px)
-        bottom = np.where(has, self._strip_r1, 0)
-        starts = self._chunk_starts
-        chunks = zip(
-            np.minimum.reduceat(top, starts).tolist(),
-            np.maximum.reduceat(bottom, starts).tolist(),
-            np.minimum.reduceat(lo, starts).tolist(),
-            np.maximum.reduceat(hi, starts).tolist(),
-            strict=True,
-        )
-        bands: list[Rect] = []
-        for b in chunks:
-            if b[0] >= b[1]:
-                continue
-            if bands and bands[-1][1] == b[0]:  # merge with the band above if that is cheap
-                a = bands[-1]
-                m = (a[0], b[1], min(a[2], b[2]), max(a[3], b[3]))
-                parts = (a[1] - a[0]) * (a[3] - a[2]) + (b[1] - b[0]) * (b[3] - b[2])
-                if (m[1] - m[0]) * (m[3] - m[2]) - parts < _BAND_WASTE_PX:
-                    bands[-1] = m
-                    continue
-            bands.append(b)
-        return bands
-
-    def _erode_band(self, band: Rect, mask: U8) -> None:
-        r0, r1, c0, c1 = band
-        a, k = self._anchor, self._k
-        i0, i1 = max(r0 - a, 0), min(r1 + k - 1 - a, self.height_px)
-        j0, j1 = max(c0 - a, 0), min(c1 + k - 1 - a, self.width_px)
-        src, inner = self._bin[i0:i1, j0:j1], (slice(r0 - i0, r1 - i0), slice(c0 - j0, c1 - j0))
-        if self._kernel is None:  # no erosion (k <= 1)
-            mask[r0:r1, c0:c1] = self._bin[r0:r1, c0:c1]
-        elif k < _BOX_MIN_KERNEL:
-            scratch = self._u8[3, : src.size].reshape(src.shape)
-            eroded = _u8(cv2.erode(src, self._kernel, dst=scratch, anchor=(a, a)))
-            mask[r0:r1, c0:c1] = eroded[inner]
-        else:  # running box sums beat a k x k min filter; replicated borders erode nothing
-            sums = cv2.boxFilter(
-                src,
-                cv2.CV_32S,
-                (k, k),
-                dst=self._i32[: src.size].reshape(src.shape),
-                anchor=(a, a),
-                normalize=False,
-                borderType=cv2.BORDER_REPLICATE,
-            )
-            cv2.compare(sums[inner], self._box_thr, cv2.CMP_GE, dst=mask[r0:r1, c0:c1])
-
-    def _process_bands(self, mask: U8, detect_marker: bool) -> Sums:
-        for r0, r1, c0, c1 in self._dirty:
-            self._bin[r0:r1, c0:c1] = 0
-        rgb = grid_sample(self._frame, self._band_grid, self._gr, self._gc)
-        red = np.empty(rgb.shape[:2], np.uint8)
-        self._binarize(rgb, red)
-        bands = self._bands(_u8(cv2.dilate(red, self._need))) if cv2.countNonZero(red) else []
-        self._dirty = list(bands)
-        for band in bands:
-            self._binarize_rect(band)
-        for band in bands:
-            self._erode_band(band, mask)
-        if not (detect_marker and bands):
-            return 0, 0, 0
-        g = self._grid  # the binary image is exact wherever a survivor's disc can be
-        grid = grid_sample(self._bin, g, self._mr, self._mc)
-        return self._survivors(_u8(cv2.erode(grid, self._star, borderType=cv2.BORDER_REPLICATE)), g)
+        return count, row_sum / count, col_sum / count, width
 
     # ----------------------------------------------------------------- public
     @property
@@ -448,20 +240,13 @@ class ImageProcessor:
 
     def process(self, frame_rgb: U8, detect_marker: bool = True) -> IpsResult:
         """Run Algorithm 2 on one RGB frame; a VTP found becomes the next sector centre."""
-        self._frame = frame = self.check_frame(frame_rgb)
-        marker: Sums = (0, 0, 0)
-        if self._grid:
-            mask = np.zeros((self.height_px, self.width_px), np.uint8)
-            marker = self._process_bands(mask, detect_marker)
-        else:  # the whole frame at once
-            self._binarize(frame, self._bin)
-            if self._kernel is None:
-                mask = self._bin.copy()
-            else:
-                mask = _u8(cv2.erode(self._bin, self._kernel, anchor=(self._anchor,) * 2))
-            if detect_marker:
-                star = cv2.erode(self._bin, self._star, borderType=cv2.BORDER_REPLICATE)
-                marker = self._survivors(_u8(star), 1)
+        binary = self._binarize(self.check_frame(frame_rgb))
+        mask = np.empty_like(binary)
+        if self._k > 1:
+            kernels.erode_square(binary, self._k, self._anchor, self._rows, self._cols, mask)
+        else:
+            np.copyto(mask, binary)
+        marker = self._marker(binary) if detect_marker else (0, 0, 0)
         return self._result(mask, detect_marker, marker)
 
     def _result(self, mask: U8, detect_marker: bool, marker: Sums) -> IpsResult:

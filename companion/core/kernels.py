@@ -1,0 +1,241 @@
+"""The IPS's per-pixel loops, compiled with numba: colour test, square erosion, disc erosion.
+
+Morphology as in MATLAB (the authors' model): pixels outside the image never erode. Images
+are 0/255 uint8; an erosion is a bitwise AND over its kernel. Every function writes into
+arrays the caller owns and is exact. Compiled once per machine (``cache=True``) and loaded
+from numba's cache afterwards.
+
+Written so that LLVM vectorises the inner loops, which run along contiguous rows:
+- offsets go into slices, never into an index (an index that may be negative costs a
+  wrap-around test per element, which stops vectorisation);
+- copies and fills are explicit loops (numba's slice assignment is ~10x slower);
+- arithmetic on colours is float32 (numba widens small integers to 64 bits).
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Any, TypeVar, cast
+
+import numba
+import numpy as np
+from numpy.typing import NDArray
+
+F = TypeVar("F", bound=Callable[..., Any])
+U8 = NDArray[np.uint8]
+IntP = NDArray[np.intp]
+
+EXACT_COEFFICIENT = 2**14  # colour coefficients up to this keep float32 sums exact (< 2**24)
+
+
+def _jit(fn: F) -> F:
+    """numba's njit, typed for mypy: no Python objects, no GIL, cached on disk."""
+    return cast(F, numba.njit(cache=True, nogil=True)(fn))
+
+
+@_jit
+def _fill(dst: U8, value: int) -> None:
+    v = np.uint8(value)
+    for i in range(dst.size):
+        dst[i] = v
+
+
+@_jit
+def _copy(src: U8, dst: U8) -> None:
+    for i in range(src.size):
+        dst[i] = src[i]
+
+
+@_jit
+def binarize(red: U8, green: U8, blue: U8, a: int, b: int, c: int, d: int, out: U8) -> None:
+    """out = 255 where a R - b G - c B >= d, else 0, on (H, W) colour planes.
+
+    Exact for integers |a|, |b|, |c|, |d| <= EXACT_COEFFICIENT.
+    """
+    af, bf, cf, df = np.float32(a), np.float32(b), np.float32(c), np.float32(d)
+    for y in range(out.shape[0]):
+        r, g, bl, dst = red[y], green[y], blue[y], out[y]
+        for x in range(dst.size):
+            f = af * np.float32(r[x]) - bf * np.float32(g[x]) - cf * np.float32(bl[x])
+            dst[x] = np.uint8(255) if f >= df else np.uint8(0)
+
+
+@_jit
+def binarize_half_sum(red: U8, green: U8, blue: U8, k: int, out: U8) -> None:
+    """out = 255 where R - (G + B) / 2 >= k, else 0: the paper's G_G = G_B = 2, in uint8.
+
+    For integers, R - k >= (G + B) / 2 <=> R >= k and R - k >= ceil((G + B) / 2), and
+    ceil((G + B) / 2) = (G | B) - ((G ^ B) >> 1) never leaves 0..255.
+    """
+    k8, one = np.uint8(k), np.uint8(1)
+    for y in range(out.shape[0]):
+        r, g, bl, dst = red[y], green[y], blue[y], out[y]
+        for x in range(dst.size):
+            half_up = np.uint8(np.uint8(g[x] | bl[x]) - np.uint8(np.uint8(g[x] ^ bl[x]) >> one))
+            red_enough = (r[x] >= k8) & (np.uint8(r[x] - k8) >= half_up)
+            dst[x] = np.uint8(255) if red_enough else np.uint8(0)
+
+
+@_jit
+def _and_ahead(src: U8, dst: U8, span: int) -> None:
+    """dst[i] = src[i] & src[i + span] (1-D)."""
+    ahead = src[span:]
+    for i in range(ahead.size):
+        dst[i] = src[i] & ahead[i]
+
+
+@_jit
+def _and_windows(buf: U8, k: int, stride: int) -> tuple[int, int]:
+    """Doubling: AND buf[0] over windows of P entries ``stride`` apart (P = the largest power
+    of two <= k), buf[0] and buf[1] taking turns. Returns (which, lag): buf[which][i] &
+    buf[which][i + lag * stride] is the AND of the k entries i, i + stride, ..."""
+    span, cur = 1, 0
+    while 2 * span <= k:
+        _and_ahead(buf[cur], buf[1 - cur], span * stride)
+        cur, span = 1 - cur, 2 * span
+    return cur, k - span
+
+
+@_jit
+def erode_square(src: U8, k: int, anchor: int, rows: U8, cols: U8, out: U8) -> None:
+    """out = erosion of ``src`` by a k x k square with its origin at (anchor, anchor).
+
+    Scratch, flat: ``rows`` (2, H * (W + k - 1)) holds the image padded left and right,
+    ``cols`` (2, (H + k - 1) * W) padded above and below; the padding is 255.
+    """
+    h, w = src.shape
+    n = w + k - 1
+    padded = rows[0]
+    for y in range(h):
+        row = padded[y * n : (y + 1) * n]
+        _fill(row[:anchor], 255)
+        _copy(src[y], row[anchor:])
+        _fill(row[anchor + w :], 255)
+    cur, lag = _and_windows(rows, k, 1)
+    res, stacked = rows[cur], cols[0]
+    _fill(stacked[: anchor * w], 255)
+    _fill(stacked[(anchor + h) * w :], 255)
+    for y in range(h):
+        left, right = res[y * n : y * n + w], res[y * n + lag :]
+        dst = stacked[(anchor + y) * w :]
+        for x in range(w):
+            dst[x] = left[x] & right[x]
+    cur, lag = _and_windows(cols, k, w)
+    res = cols[cur]
+    for y in range(h):
+        top, below, dst = res[y * w : (y + 1) * w], res[(y + lag) * w :], out[y]
+        for x in range(w):
+            dst[x] = top[x] & below[x]
+
+
+@_jit
+def erode_points(src: U8, dy: IntP, dx: IntP, out: U8) -> None:
+    """out = erosion of ``src`` by the kernel of offsets (dy[i], dx[i])."""
+    h, w = src.shape
+    _fill(out.reshape(-1), 255)
+    for i in range(dy.size):
+        oy, ox = dy[i], dx[i]
+        x0, x1 = max(0, -ox), min(w, w - ox)
+        for y in range(max(0, -oy), min(h, h - oy)):
+            line, dst = src[y + oy, x0 + ox : x1 + ox], out[y, x0:x1]
+            for x in range(x1 - x0):
+                dst[x] &= line[x]
+
+
+@_jit
+def _any(line: U8) -> bool:
+    top = np.uint8(0)
+    for x in range(line.size):
+        top = max(top, line[x])  # a max reduction vectorises; an OR reduction does not
+    return bool(top > 0)
+
+
+@_jit
+def _bounding_box(img: U8) -> tuple[int, int, int, int]:
+    """(first row, last row, first col, last col) of the set pixels; last row -1 if none."""
+    h, w = img.shape
+    cols = np.zeros(w, np.uint8)  # OR of all rows
+    y0, y1 = h, -1
+    for y in range(h):
+        line = img[y]
+        if _any(line):
+            y0, y1 = min(y0, y), y
+            for x in range(w):
+                cols[x] |= line[x]
+    x0, x1 = w, -1
+    for x in range(w):
+        if cols[x]:
+            x0, x1 = min(x0, x), x
+    return y0, y1, x0, x1
+
+
+@_jit
+def _segment_pyramid(img: U8, r: int, y0: int, y1: int, x0: int, x1: int, pyramid: U8) -> None:
+    """pyramid[j, y, c] = AND of img[y, c - r .. c - r + 2**j - 1] (outside the image: set)
+    for rows y0..y1 - 1 and padded columns c = x0 .. x1 + 2r (image column = c - r)."""
+    w = img.shape[1]
+    n = x1 + 2 * r + 1 - x0
+    for y in range(y0, y1):
+        base = pyramid[0, y, x0 : x1 + 2 * r + 1]
+        _fill(base, 255)
+        lo, hi = max(x0, r), min(x1 + 2 * r + 1, w + r)  # padded columns inside the image
+        _copy(img[y, lo - r : hi - r], base[lo - x0 :])
+        for j in range(1, pyramid.shape[0]):
+            span = 1 << (j - 1)
+            prev, ahead = pyramid[j - 1, y, x0 : x0 + n], pyramid[j - 1, y, x0 + span : x0 + n]
+            dst = pyramid[j, y, x0 : x0 + n]
+            for c in range(n - span):
+                dst[c] = prev[c] & ahead[c]
+
+
+@_jit
+def disc_survivors(
+    img: U8, half: IntP, log2: IntP, candidates: U8, pyramid: U8
+) -> tuple[int, int, int]:
+    """(count, sum of rows, sum of cols) of the pixels the disc erosion of ``img`` keeps.
+
+    Disc row d (-r..r) spans columns -half[d + r]..half[d + r]; log2[d + r] is the largest j
+    with 2**j <= 2 half[d + r] + 1. Only pixels set in ``candidates`` (a necessary condition,
+    e.g. an erosion by points of the disc) are decided, exactly: the disc erosion is the AND
+    over the disc's rows of erosions by their segments, each segment the AND of two
+    power-of-two windows of a doubling pyramid (``pyramid``: scratch (log2.max() + 1, H,
+    W + 2r)).
+    """
+    h = img.shape[0]
+    r = half.size // 2
+    y0, y1, x0, x1 = _bounding_box(candidates)
+    if y1 < 0:
+        return 0, 0, 0
+    _segment_pyramid(img, r, max(y0 - r, 0), min(y1 + r + 1, h), x0, x1, pyramid)
+    n = x1 + 1 - x0
+    keep = np.empty(n, np.uint8)
+    count = sum_r = sum_c = 0
+    for y in range(y0, y1 + 1):
+        _copy(candidates[y, x0 : x1 + 1], keep)
+        d, d1 = max(-r, -y), min(r, h - 1 - y)
+        while d <= d1 and _any(keep):
+            wd, j = half[d + r], log2[d + r]
+            row = pyramid[j, y + d]
+            left, right = row[x0 + r - wd : x0 + r - wd + n], row[x0 + r + wd - (1 << j) + 1 :]
+            for x in range(n):
+                keep[x] &= left[x] & right[x]
+            d += 1
+        for x in range(n):
+            if keep[x]:
+                count += 1
+                sum_r += y
+                sum_c += x0 + x
+    return count, sum_r, sum_c
+
+
+@_jit
+def sector_sums(mask: U8, index: IntP, rows: IntP, cols: IntP) -> tuple[int, int, int]:
+    """(count, sum of rows, sum of cols) of the set pixels of ``mask`` at flat ``index``."""
+    flat = mask.reshape(-1)
+    count = sum_r = sum_c = 0
+    for i in range(index.size):
+        if flat[index[i]]:
+            count += 1
+            sum_r += rows[i]
+            sum_c += cols[i]
+    return count, sum_r, sum_c
