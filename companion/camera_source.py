@@ -77,6 +77,7 @@ class FrameSource:
         self.params = params or SourceParams()
         self._clock = clock
         self._lock = threading.Lock()
+        self._new_frame = threading.Condition(self._lock)
         self._frame: Frame | None = None
         self._first = threading.Event()
         self._stop = threading.Event()
@@ -131,6 +132,13 @@ class FrameSource:
         with self._lock:
             return self._frame
 
+    def wait_newer(self, seq: int, timeout_s: float) -> bool:
+        """Wait up to ``timeout_s`` for a frame other than ``seq``; True if there is one."""
+        with self._new_frame:
+            return self._new_frame.wait_for(
+                lambda: self._frame is not None and self._frame.seq != seq, max(0.0, timeout_s)
+            )
+
     def close(self) -> None:
         """Stop the reader (it may take up to the read timeout to notice) and release."""
         self._stop.set()
@@ -167,8 +175,9 @@ class FrameSource:
                     failing = False
                 rgb: NDArray[np.uint8] = np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), np.uint8)
                 seq += 1
-                with self._lock:
+                with self._new_frame:
                     self._frame = Frame(seq, self._clock(), rgb)
+                    self._new_frame.notify_all()
                 self._first.set()
                 if period:
                     next_s += period

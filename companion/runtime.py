@@ -121,6 +121,8 @@ class FrameSourceLike(Protocol):
 
     def latest(self) -> Frame | None: ...
 
+    def wait_newer(self, seq: int, timeout_s: float) -> bool: ...
+
     def close(self) -> None: ...
 
 
@@ -445,17 +447,28 @@ class _Flight:
         self.grace_until_s = -1.0  # after a stall of this process: let the link catch up
 
     def fly(self) -> Outcome:
+        """Tick every planner period, and at once when a frame arrives (off the schedule)."""
         period = self.m.params.planner.period_s
         next_s = self.clock.now()
+        on_frame = False
         while True:
             outcome = self._tick(self.clock.now())
             if outcome is not None:
                 return outcome
-            next_s += period
+            if not on_frame:
+                next_s += period
             now = self.clock.now()
             if next_s < now - period:
                 next_s = now  # late (a blocking command): keep stepping on the clock
-            self.clock.sleep(next_s - now)
+            on_frame = self._wait(next_s - now)
+
+    def _wait(self, seconds: float) -> bool:
+        """Sleep ``seconds``, or less if a new frame arrives first (then True)."""
+        source = self.m._source
+        if source is None:
+            self.clock.sleep(seconds)
+            return False
+        return source.wait_newer(self.last_seq, seconds) and seconds > 0
 
     def _outcome(self, code: ExitCode, message: str) -> Outcome:
         t = self.touchdown

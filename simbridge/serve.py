@@ -92,13 +92,31 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
                    help="frames per second (the physics rate must be a multiple of it)")
     g.add_argument("--camera-size", metavar="WxH", default="160x120",
                    help="frame size in pixels")
-    g.add_argument("--video-port", metavar="PORT", type=int, default=DEFAULT_VIDEO_PORT,
-                   help="HTTP port of the MJPEG stream (0: any free port)")
+    add_video_arguments(g)
     g.add_argument("--no-video", action="store_true",
                    help="no camera, no video server, no camera component")
     parser.add_argument("--duration", metavar="S", type=float, default=None,
                         help="stop after this many seconds (default: run until Ctrl-C)"
                         "%(default).0s")
+
+
+def add_video_arguments(group: argparse._ArgumentGroup) -> None:
+    """--video-port and --video-host, shared with ``simbridge camera``."""
+    group.add_argument("--video-port", metavar="PORT", type=int, default=DEFAULT_VIDEO_PORT,
+                       help="HTTP port of the MJPEG stream (0: any free port)")
+    group.add_argument("--video-host", metavar="HOST", default=None,
+                       help="host the advertised stream URL names (default: --bind; with a "
+                       "wildcard --bind such as 0.0.0.0, give this machine's address so that "
+                       "clients on other machines can open the stream)")
+
+
+def open_video(args: argparse.Namespace) -> MjpegServer:
+    """The MJPEG server of --bind/--video-port, its URL naming --video-host."""
+    video = MjpegServer(args.bind, args.video_port, public_host=args.video_host)
+    if args.video_host is None and args.bind in ("", "0.0.0.0", "::"):
+        log.warning("video served on all interfaces but advertised as %s; clients on other "
+                    "machines need --video-host THIS_MACHINES_ADDRESS", video.stream_url)
+    return video
 
 
 def _home(text: str) -> Home:
@@ -198,7 +216,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
                                   seed=args.seed)
         camera = Camera(cam_params, FloorMap(track, FloorParams(seed=args.seed)))
         ap.steps_per_period(cam_params.period_s)  # fail early on a rate that does not divide
-        video = MjpegServer(args.bind, args.video_port)
+        video = open_video(args)
         stack.callback(video.close)
         video.start()
         component = CameraComponent(cam_params, video.stream_url, args.sysid)

@@ -39,9 +39,9 @@ from simbridge.follow.pose import TimingParams
 from simbridge.follow.telemetry import RequestParams
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.link import LinkError
-from simbridge.serve import DEFAULT_VIDEO_PORT, parse_camera_size, stop_on_signals
+from simbridge.serve import add_video_arguments, open_video, parse_camera_size, stop_on_signals
 from simbridge.track import TrackError, random_track, resolve_track
-from simbridge.video import MjpegServer, VideoError
+from simbridge.video import VideoError
 
 log = logging.getLogger(__name__)
 
@@ -105,8 +105,7 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
                    default=t.max_extrapolation_s,
                    help="how far past the newest sample a pose may be carried forward; "
                    "further: telemetry stale, frames withheld")
-    g.add_argument("--video-port", metavar="PORT", type=int, default=DEFAULT_VIDEO_PORT,
-                   help="HTTP port of the MJPEG stream (0: any free port)")
+    add_video_arguments(g)
     parser.add_argument("--duration", metavar="S", type=float, default=None,
                         help="stop after this many seconds (default: run until Ctrl-C)"
                         "%(default).0s")
@@ -161,8 +160,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> FollowBridge:
         origin_ne_m=args.offset, yaw_rad=math.radians(args.yaw), floor_down_m=args.floor_down,
         compid=args.compid, sysid=args.sysid,
     )
-    video = MjpegServer(args.bind, args.video_port)
-    video.host = "127.0.0.1" if args.bind in ("", "0.0.0.0") else args.bind
+    video = open_video(args)
     stack.callback(video.close)
     video.start()
     link = _open_link(args.follow, args.sysid or 1, args.bind, args.connect_timeout)

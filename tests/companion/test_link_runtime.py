@@ -188,6 +188,11 @@ class FakeSource:
         seq = int((self.clock.now() - self.t0) * 5) + 1
         return Frame(seq, self.t0 + (seq - 1) / 5, np.zeros((120, 160, 3), np.uint8))
 
+    def wait_newer(self, seq: int, timeout_s: float) -> bool:
+        due_s = self.t0 + seq / 5 - self.clock.now()  # when frame seq + 1 arrives
+        self.clock.sleep(min(timeout_s, due_s))
+        return due_s <= timeout_s
+
     def close(self) -> None:
         pass
 

@@ -14,9 +14,11 @@ from pymavlink.dialects.v20 import all as mav
 
 from simbridge.autopilot import Autopilot
 from simbridge.camera import Camera, CameraParams
+from simbridge.cli import build_parser
 from simbridge.floor import FloorMap
 from simbridge.mavlink.link import MavlinkLink
 from simbridge.realtime import RealtimeLoop
+from simbridge.serve import open_video
 from simbridge.track import builtin_track
 from simbridge.video import MjpegServer
 
@@ -117,6 +119,24 @@ def test_mjpeg_stream_opens_in_opencv_and_shows_the_published_frame() -> None:
     assert ok and bgr.shape == (120, 160, 3)
     assert bgr[60, 80, 2] > 200 and bgr[60, 80, 1] < 60  # red survives JPEG, BGR order
     assert abs(int(bgr[60, 10, 0]) - 128) < 10
+
+
+@pytest.mark.parametrize("subcommand", ["serve", "camera"])
+def test_wildcard_bind_advertises_the_video_host(
+    subcommand: str, caplog: pytest.LogCaptureFixture
+) -> None:
+    parser = build_parser()
+    base = [subcommand, "--bind", "0.0.0.0", "--video-port", "0"]
+    if subcommand == "camera":
+        base += ["--follow", "udpin:127.0.0.1:14550"]
+    with open_video(parser.parse_args([*base, "--video-host", "192.0.2.7"])) as server:
+        assert server.stream_url == f"http://192.0.2.7:{server.port}/stream.mjpg"
+        with socket.create_connection(("127.0.0.1", server.port), timeout=2):
+            pass  # served on every interface, loopback included
+    assert "--video-host" not in caplog.text
+    with open_video(parser.parse_args(base)) as server:
+        assert server.stream_url.startswith("http://127.0.0.1:")
+    assert "--video-host" in caplog.text  # told why a remote client cannot open that URL
 
 
 def test_realtime_loop_steps_fixed_and_renders_at_the_camera_rate() -> None:
