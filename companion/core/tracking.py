@@ -78,6 +78,20 @@ class PathTracker:
         n, e, _ = telemetry.position_ned_m
         self.path.add(n, e)
 
+    def m_per_px(self, telemetry: Telemetry) -> float:
+        """Floor metres per pixel near the image centre at the vehicle's height."""
+        return max(telemetry.height_m - self.camera.below_body_m, 0.05) / self.focal_px
+
+    def floor_ne(
+        self, telemetry: Telemetry, fwd_px: NDArray[np.float64], right_px: NDArray[np.float64]
+    ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
+        """(north, east) floor points of image errors (e_x, e_y), level camera assumed."""
+        k = self.m_per_px(telemetry)
+        c, s = math.cos(telemetry.yaw_rad), math.sin(telemetry.yaw_rad)
+        n0, e0, _ = telemetry.position_ned_m
+        f, r = fwd_px * k, right_px * k
+        return n0 + c * f - s * r, e0 + s * f + c * r
+
     def refine(self, result: IpsResult, telemetry: Telemetry, searching: bool) -> IpsResult:
         """The result with the tracker's VTP (and, when ``searching``, its marker)."""
         p = self.params
@@ -87,14 +101,10 @@ class PathTracker:
         if centre is not None:
             off = np.abs((self._bearing - centre + math.pi) % (2 * math.pi) - math.pi)
             on &= off <= p.sector_rad / 2
-        height = max(telemetry.height_m - self.camera.below_body_m, 0.05)
-        m_per_px = height / self.focal_px
         n0, e0, _ = telemetry.position_ned_m
-        flown = self.path.near(n0, e0, self._r_max_px * m_per_px + p.flown_width_m)
+        flown = self.path.near(n0, e0, self._r_max_px * self.m_per_px(telemetry) + p.flown_width_m)
         if on.any() and len(flown):
-            c, s = math.cos(telemetry.yaw_rad), math.sin(telemetry.yaw_rad)
-            f, r = self._fwd_px[on] * m_per_px, self._right_px[on] * m_per_px
-            north, east = n0 + c * f - s * r, e0 + s * f + c * r
+            north, east = self.floor_ne(telemetry, self._fwd_px[on], self._right_px[on])
             dn, de = north[:, None] - flown[None, :, 0], east[:, None] - flown[None, :, 1]
             d2 = dn * dn + de * de
             fresh = d2.min(axis=1) > p.flown_width_m**2
