@@ -27,7 +27,7 @@ from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, paper_alp
 if TYPE_CHECKING:
     from companion.core.params import PilotParams
     from companion.flightlog import FlightRecorder, TlogWriter
-    from companion.runtime import RuntimeParams
+    from companion.runtime.mission import RuntimeParams
 
 DEFAULT_CONNECT = "udpin:0.0.0.0:14540"  # where PX4 SITL's (and simbridge's) offboard link sends
 
@@ -91,7 +91,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from companion.runtime import EXIT_CODES_HELP
+    from companion.runtime.outcome import EXIT_CODES_HELP
 
     parser = argparse.ArgumentParser(
         prog="companion",
@@ -135,7 +135,9 @@ def _run(args: argparse.Namespace) -> int:
     from companion.flightlog import FlightLogError
     from companion.link import make_link
     from companion.link.base import VehicleLink
-    from companion.runtime import ExitCode, FrameSourceLike, Mission, RuntimeParams, WallClock
+    from companion.runtime.clock import WallClock
+    from companion.runtime.mission import FrameSourceLike, Mission, RuntimeParams
+    from companion.runtime.outcome import ExitCode
 
     try:
         params = preset(args.preset)

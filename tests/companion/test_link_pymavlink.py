@@ -24,7 +24,8 @@ from companion.link.base import (
     NoHeartbeat,
     OffboardRejected,
 )
-from companion.link.pymavlink_driver import PymavlinkLink, PymavlinkParams, mode_name
+from companion.link.pymavlink_connection import PymavlinkParams
+from companion.link.pymavlink_driver import PymavlinkLink, mode_name
 
 M = mav2
 FAST = PymavlinkParams(ack_timeout_s=0.05, heartbeat_timeout_s=0.5, mode_confirm_s=0.5)

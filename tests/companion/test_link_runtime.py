@@ -29,7 +29,8 @@ from companion.link.base import (
     VehicleInfo,
     VehicleLink,
 )
-from companion.runtime import ExitCode, FrameSourceLike, Mission, Outcome, RuntimeParams
+from companion.runtime.mission import FrameSourceLike, Mission, RuntimeParams
+from companion.runtime.outcome import ExitCode, Outcome
 
 SPEED = 20.0  # the fake clock runs this many times faster than the wall clock
 

@@ -19,7 +19,7 @@ from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 import pytest
 from conftest import Processes, free_port, wait_for_line
 
-# Exit codes of companion.runtime.ExitCode, spelled out: they are the CLI's contract.
+# Exit codes of companion.runtime.outcome.ExitCode, spelled out: they are the CLI's contract.
 NO_VEHICLE, OFFBOARD_REJECTED, LEFT_OFFBOARD, LINE_LOST, FRAMES_STOPPED = 3, 7, 8, 9, 10
 INTERRUPTED = 130
 IN_OFFBOARD = "phase PRESTREAM -> OFFBOARD"  # the companion's log line once it flies the line

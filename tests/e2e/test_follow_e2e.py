@@ -28,7 +28,7 @@ from conftest import (
     wait_for_line,
 )
 
-FRAMES_STOPPED = 10  # companion.runtime.ExitCode: the camera stopped, held, then landed
+FRAMES_STOPPED = 10  # companion.runtime.outcome.ExitCode: the camera stopped, held, then landed
 IN_OFFBOARD = "phase PRESTREAM -> OFFBOARD"
 
 

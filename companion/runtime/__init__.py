@@ -1,0 +1,21 @@
+"""The real-time mission: the companion core flying a vehicle over a link, on the wall clock.
+
+Sequence: connect, wait for a healthy vehicle, open the camera (first frame), arm, take off;
+once the take-off has climbed to within 0.1 m of its altitude, stream setpoints (a steady
+``setpoint_rate_hz`` from their own thread), and after ``offboard_prestream_s`` of them enter
+offboard (PX4 OFFBOARD, ArduPilot GUIDED). The IPS runs on every new frame and the pilot every
+planner period (5 ms); when the pilot says land, the autopilot's landing is commanded, the
+stream stops, and the mission ends once the vehicle is on the ground and disarmed (the companion
+disarms it itself after ``disarm_after_landed_s`` on the ground).
+
+With a :class:`~companion.flightlog.FlightRecorder`, every call of the companion core (each
+frame with its arrival time, each step's telemetry and decision) and the companion's log
+messages are recorded as the flight goes, for ``companion replay``; the MAVLink traffic goes
+to the .tlog beside it through the link (see ``companion.cli``).
+
+:mod:`~companion.runtime.mission` sets the mission up and runs it,
+:mod:`~companion.runtime.flight` is its loop from take-off to the ground,
+:mod:`~companion.runtime.setpoint_streamer` the setpoint stream's thread,
+:mod:`~companion.runtime.outcome` how it ends (the exit codes), and
+:mod:`~companion.runtime.clock` the clock they share.
+"""

@@ -1,0 +1,103 @@
+"""The setpoint stream: the newest setpoint sent to the vehicle at a steady rate."""
+
+from __future__ import annotations
+
+import logging
+import threading
+
+import numpy as np
+
+from companion.core.types import Setpoint
+from companion.link.base import LinkError, VehicleLink
+from companion.runtime.clock import Clock
+
+log = logging.getLogger(__name__)
+
+
+def _percentile(values: list[float], q: float) -> float | None:
+    return float(np.percentile(values, q)) if values else None
+
+
+class SetpointStreamer:
+    """Sends the newest setpoint at a steady rate from its own thread.
+
+    Its own thread keeps the stream steady while the mission thread waits on a command's ACK
+    (PX4 falls out of OFFBOARD after 1 s without setpoints). A setpoint planned on a new frame
+    does not wait for the next period: it is sent at once, from the caller's thread. The
+    streamer measures the stream's intervals and the frame-to-setpoint latency.
+    """
+
+    def __init__(self, link: VehicleLink, rate_hz: float, clock: Clock) -> None:
+        self._link = link
+        self._period_s = 1.0 / rate_hz
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._setpoint: Setpoint | None = None
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self.sent = 0
+        self.first_sent_s: float | None = None
+        self.intervals_s: list[float] = []
+        self.latencies_s: list[float] = []
+
+    @property
+    def running(self) -> bool:
+        return self._thread is not None
+
+    def update(self, setpoint: Setpoint, frame_s: float | None = None) -> None:
+        """The setpoint to stream from now on; ``frame_s`` (its frame's arrival) sends it now."""
+        with self._lock:
+            self._setpoint = setpoint
+        if frame_s is not None and self._thread is not None:  # only while streaming
+            self._send(setpoint)
+            self.latencies_s.append(self._clock.now() - frame_s)
+
+    def _send(self, setpoint: Setpoint) -> None:
+        try:
+            self._link.send_setpoint(setpoint)
+        except LinkError as exc:
+            log.debug("setpoint not sent: %s", exc)
+
+    def start(self) -> None:
+        if self._thread is None:
+            self._stop.clear()
+            self._thread = threading.Thread(target=self._loop, name="setpoints", daemon=True)
+            self._thread.start()
+
+    def stop(self) -> None:
+        """Stop sending (the mission no longer commands the vehicle)."""
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=1.0)
+        self._thread = None
+
+    def _loop(self) -> None:
+        next_s = self._clock.now()
+        last_s: float | None = None
+        while not self._stop.is_set():
+            with self._lock:
+                sp = self._setpoint
+            now = self._clock.now()
+            if sp is not None:
+                self._send(sp)
+                self.sent += 1
+                if self.first_sent_s is None:
+                    self.first_sent_s = now
+                if last_s is not None:
+                    self.intervals_s.append(now - last_s)
+                last_s = now
+            next_s += self._period_s
+            if next_s < now - self._period_s:  # fell behind (paused): restart the schedule
+                next_s = now + self._period_s
+            self._clock.sleep(next_s - self._clock.now())
+
+    def stats(self) -> dict[str, float | int | None]:
+        iv = self.intervals_s
+        return {
+            "setpoints_sent": self.sent,
+            "setpoint_interval_mean_s": float(np.mean(iv)) if iv else None,
+            "setpoint_interval_std_s": float(np.std(iv)) if iv else None,
+            "setpoint_interval_max_s": max(iv) if iv else None,
+            "frame_to_setpoint_median_s": _percentile(self.latencies_s, 50),
+            "frame_to_setpoint_p99_s": _percentile(self.latencies_s, 99),
+        }
