@@ -3,8 +3,9 @@
 Sequence: connect, wait for a healthy vehicle, open the camera (first frame), arm, take off;
 once the take-off has climbed to within 0.1 m of its altitude, stream setpoints (a steady
 ``setpoint_rate_hz`` from their own thread), and after ``offboard_prestream_s`` of them enter
-offboard (PX4 OFFBOARD, ArduPilot GUIDED). The IPS runs on every new frame and the pilot every
-planner period (5 ms); when the pilot says land, the autopilot's landing is commanded, the
+offboard (PX4 OFFBOARD, ArduPilot GUIDED). The IPS and the pilot run on every new frame as
+it arrives (its setpoint goes out at once), and the pilot every planner period (5 ms) in
+between; when the pilot says land, the autopilot's landing is commanded, the
 stream stops, and the mission ends once the vehicle is on the ground and disarmed (the companion
 disarms it itself after ``disarm_after_landed_s`` on the ground).
 
