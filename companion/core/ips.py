@@ -16,8 +16,7 @@ nothing, an even k x k kernel has its origin at 0-based index (k - 1) // 2, and 
 Speed, with results identical to the plain algorithm (the tests compare the two): the
 per-pixel work runs in :mod:`companion.core.kernels` (numba); cv2.split de-interleaves the
 colour planes; the VTP reads the eroded mask only at the annulus pixels, pre-sorted by
-bearing, so a sector is one slice; the disc erosion is decided exactly only where a star of
-rim points of the disc (a necessary condition) holds, which rejects the 10 cm line.
+bearing, so a sector is one slice; the disc erosion is :class:`DiscErosion`'s.
 """
 
 from __future__ import annotations
@@ -33,13 +32,12 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.core import kernels
+from companion.core.disc_erosion import DiscErosion, Sums, disc_rows
 from companion.core.params import IpsParams
 
 TWO_PI = 2.0 * math.pi
-_STAR_POINTS = 8  # rim points of the pre-test: rejects lines narrower than ~0.92 x 2r
 
 U8 = NDArray[np.uint8]
-Sums = tuple[int, int, int]  # pixel count, sum of rows, sum of cols
 
 
 class FrameError(ValueError):
@@ -81,21 +79,6 @@ def colour_coefficients(params: IpsParams) -> tuple[int, int, int, int] | None:
     return int(coef[0]), int(coef[1]), int(coef[2]), int(coef[3])
 
 
-def star_offsets(radius2: float, points: int) -> tuple[NDArray[np.intp], NDArray[np.intp]]:
-    """(dy, dx): the farthest pixel with dx^2 + dy^2 <= radius2 along each of ``points`` rays."""
-    n = math.isqrt(math.floor(radius2))
-    star: set[tuple[int, int]] = set()
-    for i in range(points):
-        a = TWO_PI * i / points
-        for rad in np.arange(n, -0.25, -0.25).tolist():
-            dy, dx = round(rad * math.sin(a)), round(rad * math.cos(a))
-            if dx * dx + dy * dy <= radius2:
-                star.add((dy, dx))
-                break
-    dy, dx = np.array(sorted(star), np.intp).T
-    return np.ascontiguousarray(dy), np.ascontiguousarray(dx)
-
-
 class ImageProcessor:
     """Paper Algorithm 2 on ``width_px`` x ``height_px`` RGB frames; remembers the last bearing.
 
@@ -118,22 +101,15 @@ class ImageProcessor:
         self._k = k = round(params.erosion_px * scale) if params.erosion_px > 0 else 0
         self._anchor = (k - 1) // 2
         radius = params.marker_erosion_radius_px * scale
-        r2 = math.floor(radius * radius + 1e-9)
-        r = math.isqrt(r2)
-        half = [math.isqrt(r2 - d * d) for d in range(-r, r + 1)]  # the disc's rows
-        self._half = np.array(half, np.intp)
-        self._log2 = np.array([(2 * wd + 1).bit_length() - 1 for wd in half], np.intp)
-        self._star = star_offsets(r2, _STAR_POINTS)
+        self._disc = DiscErosion(disc_rows(math.floor(radius * radius + 1e-9)), h, w)
         self._coef = colour_coefficients(params)
         self._half_sum = params.green_divisor == params.blue_divisor == 2  # the paper's
         self._full_shape = (h, w, 3)
         # Scratch memory reused every frame (fresh large arrays cost page faults).
         self._planes = tuple(np.empty((h, w), np.uint8) for _ in range(3))
         self._bin = np.empty((h, w), np.uint8)
-        self._candidates = np.empty((h, w), np.uint8)
         self._rows = np.empty((2, h * (w + max(k, 1) - 1)), np.uint8)
         self._cols = np.empty((2, (h + max(k, 1) - 1) * w), np.uint8)
-        self._pyramid = np.empty(((2 * r + 1).bit_length(), h, w + 2 * r), np.uint8)
         self._init_annulus()
         self._bearing: float | None = None
         self.process(np.zeros(self._full_shape, np.uint8))  # compile or load the kernels
@@ -171,14 +147,6 @@ class ImageProcessor:
             else:
                 kernels.binarize(red, green, blue, *self._coef, self._bin)
         return self._bin
-
-    def _marker(self, binary: U8) -> Sums:
-        """(count, sum of rows, sum of cols) of the disc erosion's survivors (exact)."""
-        dy, dx = self._star
-        kernels.erode_points(binary, dy, dx, self._candidates)
-        return kernels.disc_survivors(
-            binary, self._half, self._log2, self._candidates, self._pyramid
-        )
 
     def _vtp(self, mask: U8, centre: float | None) -> tuple[int, float, float, float]:
         """(count, mean row, mean col, sector width) of eroded path pixels in the sector."""
@@ -246,7 +214,7 @@ class ImageProcessor:
             kernels.erode_square(binary, self._k, self._anchor, self._rows, self._cols, mask)
         else:
             np.copyto(mask, binary)
-        marker = self._marker(binary) if detect_marker else (0, 0, 0)
+        marker = self._disc.erode(binary)[1] if detect_marker else (0, 0, 0)
         return self._result(mask, detect_marker, marker)
 
     def _result(self, mask: U8, detect_marker: bool, marker: Sums) -> IpsResult:

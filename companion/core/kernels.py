@@ -196,10 +196,10 @@ def disc_survivors(
 
     Disc row d (-r..r) spans columns -half[d + r]..half[d + r]; log2[d + r] is the largest j
     with 2**j <= 2 half[d + r] + 1. Only pixels set in ``candidates`` (a necessary condition,
-    e.g. an erosion by points of the disc) are decided, exactly: the disc erosion is the AND
-    over the disc's rows of erosions by their segments, each segment the AND of two
-    power-of-two windows of a doubling pyramid (``pyramid``: scratch (log2.max() + 1, H,
-    W + 2r)).
+    e.g. an erosion by points of the disc) are decided, exactly, and ``candidates`` becomes
+    the eroded image: the disc erosion is the AND over the disc's rows of erosions by their
+    segments, each segment the AND of two power-of-two windows of a doubling pyramid
+    (``pyramid``: scratch (log2.max() + 1, H, W + 2r)).
     """
     h = img.shape[0]
     r = half.size // 2
@@ -220,6 +220,7 @@ def disc_survivors(
             for x in range(n):
                 keep[x] &= left[x] & right[x]
             d += 1
+        _copy(keep, candidates[y, x0 : x1 + 1])
         for x in range(n):
             if keep[x]:
                 count += 1

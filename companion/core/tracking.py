@@ -16,33 +16,39 @@ paper's algorithm does not.
 from __future__ import annotations
 
 import math
-from collections import deque
 
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from companion.core.disc_erosion import DiscErosion, kernel_rows
 from companion.core.ips import ImageProcessor, IpsResult
 from companion.core.params import CameraGeometry, TrackingParams
 from companion.core.types import Telemetry
 
 
 class FlownPath:
-    """The vehicle's own ground track, sampled every ``spacing_m``, newest last."""
+    """The vehicle's own ground track, sampled every ``spacing_m``: the newest ``max_points``
+    samples, in a ring buffer (a search costs one vectorised pass, whatever the flight's length).
+    """
 
     def __init__(self, spacing_m: float, max_points: int) -> None:
         self._spacing_m = spacing_m
-        self._points: deque[tuple[float, float]] = deque(maxlen=max_points)
+        self._points = np.empty((max_points, 2))
+        self._count = 0  # samples stored, up to max_points
+        self._next = 0  # where the next sample goes (over the oldest once full)
+        self._last: tuple[float, float] | None = None
 
     def add(self, north_m: float, east_m: float) -> None:
-        if not self._points or math.dist(self._points[-1], (north_m, east_m)) >= self._spacing_m:
-            self._points.append((north_m, east_m))
+        if self._last is None or math.dist(self._last, (north_m, east_m)) >= self._spacing_m:
+            self._points[self._next] = north_m, east_m
+            self._next = (self._next + 1) % len(self._points)
+            self._count = min(self._count + 1, len(self._points))
+            self._last = (north_m, east_m)
 
     def near(self, north_m: float, east_m: float, radius_m: float) -> NDArray[np.float64]:
-        """(N, 2) points within ``radius_m`` of a position."""
-        if not self._points:
-            return np.empty((0, 2))
-        pts = np.asarray(self._points)
+        """(N, 2) samples within ``radius_m`` of a position, in no particular order."""
+        pts = self._points[: self._count]
         d2 = (pts[:, 0] - north_m) ** 2 + (pts[:, 1] - east_m) ** 2
         return pts[d2 <= radius_m * radius_m]
 
@@ -66,7 +72,8 @@ class PathTracker:
         self._right_px = (cols.ravel()[self._flat] - cc).astype(np.float64)  # e_y
         self._bearing = np.arctan2(self._right_px, self._fwd_px)
         radius = max(1, round(params.marker_erosion_px * width_px / 160))
-        self._disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+        ellipse = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+        self._disc = DiscErosion(kernel_rows(np.asarray(ellipse, np.uint8)), height_px, width_px)
         self._prev_bearing: float | None = None
         self.path = FlownPath(params.path_spacing_m, params.path_points)
 
@@ -146,9 +153,14 @@ class PathTracker:
         """Centroid of the largest blob that survives the disc erosion, and its size.
 
         Outside the image counts as floor: a line cut by the image edge must not survive as a
-        half-disc (cv2's default border, like MATLAB's, would keep it).
+        half-disc (MATLAB's border, which :class:`DiscErosion` follows, would keep it), so
+        nothing within the disc's radius of the edge survives.
         """
-        survivors = cv2.erode(mask, self._disc, borderType=cv2.BORDER_CONSTANT, borderValue=0)
+        survivors, (count, _, _) = self._disc.erode(mask)
+        if not count:  # the usual case while following: no blob at all
+            return None, 0
+        r = self._disc.radius_px
+        survivors[:r], survivors[-r:], survivors[:, :r], survivors[:, -r:] = 0, 0, 0, 0
         n, _, stats, centroids = cv2.connectedComponentsWithStats(survivors, connectivity=8)
         if n <= 1:
             return None, 0

@@ -10,7 +10,7 @@ import pytest
 from numpy.typing import NDArray
 
 from companion.core import kernels
-from companion.core.ips import star_offsets
+from companion.core.disc_erosion import DiscErosion, disc_rows, kernel_rows, star_offsets
 
 U8 = NDArray[np.uint8]
 
@@ -79,7 +79,7 @@ def disc_kernel(r2: int) -> U8:
 def test_disc_survivors_equal_a_full_disc_erosion(h: int, w: int, r2: int) -> None:
     rng = np.random.default_rng(r2)
     r = math.isqrt(r2)
-    half = [math.isqrt(r2 - d * d) for d in range(-r, r + 1)]
+    half = disc_rows(r2)
     log2 = np.array([(2 * wd + 1).bit_length() - 1 for wd in half], np.intp)
     pyramid = np.empty((max(log2) + 1, h, w + 2 * r), np.uint8)
     for _ in range(5):
@@ -88,12 +88,13 @@ def test_disc_survivors_equal_a_full_disc_erosion(h: int, w: int, r2: int) -> No
         rows, cols = np.nonzero(kept)
         expected = (len(rows), int(rows.sum()), int(cols.sum()))
         star = np.empty_like(img)
-        dy, dx = star_offsets(r2, 8)
+        dy, dx = star_offsets(half, 8)
         kernels.erode_points(img, dy, dx, star)
         assert np.array_equal(star, cv2.erode(img, disc_kernel_points(r, dy, dx)))
-        for candidates in (img, star):  # every set pixel, or the star's necessary condition
+        for candidates in (img.copy(), star):  # every set pixel, or the star's condition
             got = kernels.disc_survivors(img, np.array(half, np.intp), log2, candidates, pyramid)
             assert got == expected
+            assert np.array_equal(candidates > 0, kept)  # the candidates become the survivors
 
 
 def disc_kernel_points(r: int, dy: NDArray[np.intp], dx: NDArray[np.intp]) -> U8:
@@ -110,3 +111,24 @@ def test_sector_sums_count_the_set_pixels_at_the_indices() -> None:
     on = mask[rows, cols] > 0
     got = kernels.sector_sums(mask, index, rows, cols)
     assert got == (int(on.sum()), int(rows[on].sum()), int(cols[on].sum()))
+
+
+@pytest.mark.parametrize("radius", [1, 6, 11, 24])
+def test_disc_erosion_by_an_opencv_ellipse_equals_opencv(radius: int) -> None:
+    ellipse = np.asarray(
+        cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1)), np.uint8
+    )
+    rng = np.random.default_rng(radius)
+    erosion = DiscErosion(kernel_rows(ellipse), 120, 160)
+    for _ in range(4):
+        img = blobs(rng, 120, 160)
+        eroded, (count, _, _) = erosion.erode(img)
+        expected = cv2.erode(img, ellipse)
+        assert np.array_equal(eroded, expected) and count == np.count_nonzero(expected)
+
+
+def test_kernel_rows_refuses_a_kernel_that_is_not_centred_runs() -> None:
+    ring = np.ones((5, 5), np.uint8)
+    ring[2, 2] = 0
+    with pytest.raises(ValueError, match="centred"):
+        kernel_rows(ring)
