@@ -17,7 +17,8 @@ from companion.core.ips import IpsResult
 from companion.core.params import PilotParams
 from companion.core.pilot import Pilot
 from companion.core.types import Decision, MissionState, Telemetry
-from simbridge.autopilot import LandedState, VehicleTelemetry
+from simbridge.autopilot_modes import LandedState
+from simbridge.autopilot_telemetry import VehicleTelemetry
 from simbridge.lockstep import PilotOutput
 
 

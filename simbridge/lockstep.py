@@ -20,14 +20,10 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from simbridge.autopilot import (
-    Autopilot,
-    AutopilotError,
-    AutopilotRules,
-    FlightMode,
-    LandedState,
-    VehicleTelemetry,
-)
+from simbridge.autopilot import Autopilot
+from simbridge.autopilot_modes import FlightMode, LandedState
+from simbridge.autopilot_params import AutopilotError, AutopilotRules
+from simbridge.autopilot_telemetry import VehicleTelemetry
 from simbridge.camera import Camera, CameraParams
 from simbridge.floor import FloorMap, FloorParams
 from simbridge.metrics import FlightRecord

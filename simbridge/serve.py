@@ -22,7 +22,9 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from types import FrameType
 
-from simbridge.autopilot import Autopilot, AutopilotError, AutopilotRules, FlightMode
+from simbridge.autopilot import Autopilot
+from simbridge.autopilot_modes import FlightMode
+from simbridge.autopilot_params import AutopilotError, AutopilotRules
 from simbridge.camera import Camera, CameraError, CameraParams
 from simbridge.controller import CONTROLLER_PRESETS, ControllerError
 from simbridge.floor import FloorError, FloorMap, FloorParams

@@ -24,7 +24,7 @@ from typing import TypeAlias
 
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.autopilot import CommandResult
+from simbridge.autopilot_modes import CommandResult
 from simbridge.camera import CameraParams
 from simbridge.mavlink.messages import time_boot_ms
 

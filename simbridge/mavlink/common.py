@@ -24,7 +24,9 @@ from typing import ClassVar, TypeAlias
 
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.autopilot import Autopilot, CommandResult, Severity, VehicleTelemetry
+from simbridge.autopilot import Autopilot
+from simbridge.autopilot_modes import CommandResult, Severity
+from simbridge.autopilot_telemetry import VehicleTelemetry
 from simbridge.mavlink import messages
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.params import ParamEncoding, ParamTable

@@ -8,17 +8,10 @@ import time
 import numpy as np
 import pytest
 
-from simbridge.autopilot import (
-    Autopilot,
-    AutopilotError,
-    AutopilotRules,
-    CommandResult,
-    EstimateNoise,
-    FlightMode,
-    LandedState,
-    Severity,
-    VehicleTelemetry,
-)
+from simbridge.autopilot import Autopilot
+from simbridge.autopilot_modes import CommandResult, FlightMode, LandedState, Severity
+from simbridge.autopilot_params import AutopilotError, AutopilotRules, EstimateNoise
+from simbridge.autopilot_telemetry import VehicleTelemetry
 
 Target = tuple[float, float, float, float]
 

@@ -10,7 +10,7 @@ import sys
 import pytest
 
 from companion.core.params import DEFAULT_PRESET, paper_alpha, preset
-from simbridge.autopilot import AutopilotError
+from simbridge.autopilot_params import AutopilotError
 from simbridge.camera import CameraParams
 from simbridge.companion_pilot import CompanionPilot
 from simbridge.lockstep import LockstepParams, fly

@@ -11,7 +11,9 @@ import math
 import pytest
 from pymavlink.dialects.v20 import all as mav
 
-from simbridge.autopilot import Autopilot, AutopilotRules, FlightMode
+from simbridge.autopilot import Autopilot
+from simbridge.autopilot_modes import FlightMode
+from simbridge.autopilot_params import AutopilotRules
 from simbridge.camera import CameraParams
 from simbridge.mavlink.ardupilot import ArduPilotPersona
 from simbridge.mavlink.camera_component import CameraComponent
