@@ -25,7 +25,7 @@ from simbridge.autopilot_telemetry import AutopilotEvent, VehicleTelemetry
 from simbridge.controller import ControllerParams, PositionController
 from simbridge.vehicle import MamboParams, Quadrotor, euler_from_quaternion
 
-log = logging.getLogger("simbridge.autopilot")  # events log under the Autopilot's module name
+log = logging.getLogger(__name__)
 
 DEFAULT_PHYSICS_RATE_HZ = 200  # see the module docstring
 PLANNER_RATE_HZ = 200  # T_PP = 5 ms (paper Table I): the physics rate must be a multiple
