@@ -29,6 +29,8 @@ def companion_telemetry(tel: VehicleTelemetry) -> Telemetry:
         velocity_ned_m_s=tel.velocity_ned_m_s,
         yaw_rad=tel.yaw_rad,
         landed=tel.landed_state is LandedState.ON_GROUND,
+        roll_rad=tel.roll_rad,
+        pitch_rad=tel.pitch_rad,
     )
 
 

@@ -117,6 +117,7 @@ class TrackingParams:
     marker_erosion_px: int = 6  # disc radius at 160 px width, on the eroded mask
     marker_min_px: int = 20  # smallest surviving blob taken for the marker
     land_speed_max_m_s: float = 0.05  # centred and slower than this: land
+    marker_damping_s: float = 0.3  # END_MARKER setpoint: the marker minus this x velocity
 
     def __post_init__(self) -> None:
         _check(0 < self.sector_rad <= 2 * math.pi, "sector_rad must be in (0, 2*pi]")
@@ -124,6 +125,7 @@ class TrackingParams:
         _check(self.path_spacing_m > 0 and self.path_points > 0, "path sampling must be > 0")
         _check(self.marker_erosion_px >= 1 and self.marker_min_px >= 1, "marker sizes >= 1")
         _check(self.land_speed_max_m_s > 0, "land_speed_max_m_s must be > 0")
+        _check(0 <= self.marker_damping_s <= 2, "marker_damping_s must be in 0..2")
 
 
 ALGORITHMS = ("paper", "redline")

@@ -41,6 +41,7 @@ class Pilot:
         self._unseen = False  # a frame came in since the last step
         self._anchor: Setpoint | None = None  # where TAKEOFF, HOLDING and landing hold
         self._yaw_rad: float | None = None  # heading held for the whole flight
+        self._marker_ne: tuple[float, float] | None = None  # tracker: the marker on the floor
 
     @property
     def state(self) -> MissionState:
@@ -64,6 +65,7 @@ class Pilot:
         result = self.ips.process(frame_rgb, detect_marker=searching and not self.tracker)
         if self.tracker and self._telemetry is not None:
             result = self.tracker.refine(result, self._telemetry, searching)
+            self._marker_ne = self.tracker.marker_ne(result, self._telemetry)
         self._latest, self._latest_s, self._unseen = result, t_s, True
         if result.flag_vtp:
             self._kick.on_error(t_s, result.error_px)
@@ -79,7 +81,10 @@ class Pilot:
         vision = None
         if self._unseen and self._latest is not None:
             r = self._latest
-            vision = VisionFlags(r.flag_vtp, r.flag_marker, r.marker_error_px)
+            error = r.marker_error_px
+            if self.tracker and self._marker_ne is not None:  # centred over it, tilt or not
+                error = self.tracker.level_error_px(telemetry, *self._marker_ne)
+            vision = VisionFlags(r.flag_vtp, r.flag_marker, error)
             self._unseen = False
         before = self.state
         state = self.mission.update(t_s, telemetry, vision, self._latest_s)
@@ -107,6 +112,10 @@ class Pilot:
             kick = self._kick.extra_px(t_s)
             error = (r.error_px[0] + kick[0], r.error_px[1] + kick[1])
             return lead_setpoint(telemetry, error, p.alpha_m_per_px, p.height_m, self._yaw_rad)
+        if state is MissionState.END_MARKER and self.tracker and self._marker_ne is not None:
+            tau, (vn, ve, _) = self.tracker.params.marker_damping_s, telemetry.velocity_ned_m_s
+            north, east = self._marker_ne
+            return Setpoint(north - tau * vn, east - tau * ve, -p.height_m, self._yaw_rad)
         if state is MissionState.END_MARKER and r is not None:
             return lead_setpoint(
                 telemetry, r.marker_error_px, p.beta_m_per_px, p.height_m, self._yaw_rad

@@ -27,6 +27,18 @@ from companion.core.params import CameraGeometry, TrackingParams
 from companion.core.types import Telemetry
 
 
+def rotation_body_to_ned(roll_rad: float, pitch_rad: float, yaw_rad: float) -> NDArray[np.float64]:
+    """3x3 rotation of body (forward, right, down) vectors into NED (Z-Y-X Euler angles)."""
+    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
+    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
+    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
+    return np.array([
+        [cy * cp, cy * sp * sr - sy * cr, cy * sp * cr + sy * sr],
+        [sy * cp, sy * sp * sr + cy * cr, sy * sp * cr - cy * sr],
+        [-sp, cp * sr, cp * cr],
+    ])
+
+
 class FlownPath:
     """The vehicle's own ground track, sampled every ``spacing_m``: the newest ``max_points``
     samples, in a ring buffer (a search costs one vectorised pass, whatever the flight's length).
@@ -92,12 +104,32 @@ class PathTracker:
     def floor_ne(
         self, telemetry: Telemetry, fwd_px: NDArray[np.float64], right_px: NDArray[np.float64]
     ) -> tuple[NDArray[np.float64], NDArray[np.float64]]:
-        """(north, east) floor points of image errors (e_x, e_y), level camera assumed."""
+        """(north, east) where the camera rays of image errors (e_x, e_y) meet the floor.
+
+        The camera is fixed to the body: its rays turn with the attitude (roll, pitch, yaw).
+        """
+        rot = rotation_body_to_ned(telemetry.roll_rad, telemetry.pitch_rad, telemetry.yaw_rad)
+        f = self.focal_px
+        rays = rot @ np.stack([fwd_px / f, right_px / f, np.ones_like(fwd_px)])
+        cam = np.asarray(telemetry.position_ned_m) + rot[:, 2] * self.camera.below_body_m
+        t = max(-cam[2], 0.05) / np.maximum(rays[2], 0.1)  # along each ray to the floor
+        return cam[0] + t * rays[0], cam[1] + t * rays[1]
+
+    def marker_ne(self, result: IpsResult, telemetry: Telemetry) -> tuple[float, float] | None:
+        """The marker's floor position (north, east), tilt included; None without a marker."""
+        if not result.flag_marker:
+            return None
+        north, east = self.floor_ne(telemetry, *(np.array([e]) for e in result.marker_error_px))
+        return float(north[0]), float(east[0])
+
+    def level_error_px(
+        self, telemetry: Telemetry, north_m: float, east_m: float
+    ) -> tuple[float, float]:
+        """(e_x, e_y) a level camera would see a floor point with, at the vehicle's position."""
         k = self.m_per_px(telemetry)
         c, s = math.cos(telemetry.yaw_rad), math.sin(telemetry.yaw_rad)
-        n0, e0, _ = telemetry.position_ned_m
-        f, r = fwd_px * k, right_px * k
-        return n0 + c * f - s * r, e0 + s * f + c * r
+        dn, de = north_m - telemetry.position_ned_m[0], east_m - telemetry.position_ned_m[1]
+        return (c * dn + s * de) / k, (-s * dn + c * de) / k
 
     def refine(self, result: IpsResult, telemetry: Telemetry, searching: bool) -> IpsResult:
         """The result with the tracker's VTP (and, when ``searching``, its marker)."""

@@ -14,6 +14,8 @@ class Telemetry:
     velocity_ned_m_s: tuple[float, float, float]
     yaw_rad: float
     landed: bool  # the autopilot's land detector says the vehicle is on the ground
+    roll_rad: float = 0.0  # attitude (the camera tilts with the body); 0 if unknown
+    pitch_rad: float = 0.0
 
     @property
     def height_m(self) -> float:

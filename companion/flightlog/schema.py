@@ -111,6 +111,8 @@ STEP_SCHEMA: dict[str, Any] = {
                 "velocity_ned_m_s": _VEC,
                 "yaw_rad": {"type": "number"},
                 "landed": {"type": "boolean"},
+                "roll_rad": {"type": "number"},
+                "pitch_rad": {"type": "number"},
             },
         },
         "decision": {
@@ -197,6 +199,8 @@ def telemetry_to_json(t: Telemetry) -> dict[str, Any]:
         "velocity_ned_m_s": [float(x) for x in t.velocity_ned_m_s],
         "yaw_rad": float(t.yaw_rad),
         "landed": bool(t.landed),
+        "roll_rad": float(t.roll_rad),
+        "pitch_rad": float(t.pitch_rad),
     }
 
 
@@ -207,6 +211,8 @@ def telemetry_from_json(d: dict[str, Any]) -> Telemetry:
         (float(v[0]), float(v[1]), float(v[2])),
         float(d["yaw_rad"]),
         bool(d["landed"]),
+        float(d.get("roll_rad", 0.0)),  # logs before roll and pitch were recorded: level
+        float(d.get("pitch_rad", 0.0)),
     )
 
 
@@ -237,7 +243,7 @@ def decision_from_json(d: dict[str, Any]) -> Decision:
 
 _STEP_FORMAT = (
     '{"call":%d,"t_s":%r,"telemetry":{"position_ned_m":[%r,%r,%r],"velocity_ned_m_s":[%r,%r,%r],'
-    '"yaw_rad":%r,"landed":%s},"decision":{"state":"%s","land":%s,"setpoint":{"north_m":%r,'
+    '"yaw_rad":%r,"landed":%s,"roll_rad":%r,"pitch_rad":%r},"decision":{"state":"%s","land":%s,"setpoint":{"north_m":%r,'
     '"east_m":%r,"down_m":%r,"yaw_rad":%r},"reason":%s,"t_s":%r}}'
 )
 
@@ -255,6 +261,7 @@ def step_json_text(call: int, t_s: float, telemetry: Telemetry, decision: Decisi
         text = _STEP_FORMAT % (
             call, float(t_s), float(p[0]), float(p[1]), float(p[2]), float(v[0]), float(v[1]),
             float(v[2]), float(telemetry.yaw_rad), "true" if telemetry.landed else "false",
+            float(telemetry.roll_rad), float(telemetry.pitch_rad),
             decision.state.name, "true" if decision.land else "false", float(sp.north_m),
             float(sp.east_m), float(sp.down_m), float(sp.yaw_rad),
             "null" if decision.reason is None else json.dumps(decision.reason),

@@ -96,6 +96,7 @@ class MavsdkLink(VehicleLink):
         self._position: tuple[float, ...] | None = None
         self._position_s = 0.0
         self._yaw_rad: float | None = None
+        self._roll_pitch_rad = (0.0, 0.0)
         self._landed_state: int | None = None
         self._armed = False
         self._mode = "UNKNOWN"
@@ -152,6 +153,8 @@ class MavsdkLink(VehicleLink):
 
     def _on_attitude(self, euler: Any, _: Any) -> None:
         with self._lock:
+            self._roll_pitch_rad = (math.radians(float(euler.roll_deg)),
+                                    math.radians(float(euler.pitch_deg)))
             self._yaw_rad = math.radians(float(euler.yaw_deg))
 
     def _on_landed(self, state: Any, _: Any) -> None:
@@ -262,7 +265,8 @@ class MavsdkLink(VehicleLink):
             if pos is None or yaw is None:
                 return None
             tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw,
-                            self._landed_state == 1)  # LandedState.ON_GROUND
+                            self._landed_state == 1,  # LandedState.ON_GROUND
+                            *self._roll_pitch_rad)
             return TelemetrySample(self._position_s, tel)
 
     def in_offboard(self) -> bool:

@@ -149,6 +149,7 @@ class PymavlinkConnection(VehicleLink):
         self._position: tuple[float, ...] | None = None
         self._position_s = 0.0
         self._yaw_rad: float | None = None
+        self._roll_pitch_rad = (0.0, 0.0)
         self._landed_state: int | None = None
         self._home = False
         self._texts: deque[tuple[float, str]] = deque(maxlen=50)
@@ -262,6 +263,7 @@ class PymavlinkConnection(VehicleLink):
                 self._position_s = now
                 self._cond.notify_all()
             elif kind == "ATTITUDE":
+                self._roll_pitch_rad = (float(msg.roll), float(msg.pitch))
                 self._yaw_rad = float(msg.yaw)
             elif kind == "EXTENDED_SYS_STATE":
                 self._landed_state = int(msg.landed_state)
@@ -330,7 +332,7 @@ class PymavlinkConnection(VehicleLink):
             if pos is None or yaw is None:
                 return None
             tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw,
-                            self.landed)
+                            self.landed, *self._roll_pitch_rad)
             return TelemetrySample(self._position_s, tel)
 
     @property

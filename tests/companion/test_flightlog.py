@@ -184,6 +184,13 @@ def test_tlog_opens_in_pymavlink_with_every_packet(tmp_path: Path) -> None:
     assert all(abs(ts - time.time()) < 60 for _, ts in got)  # Unix time stamps
 
 
+def test_telemetry_of_logs_before_attitude_was_recorded_reads_as_level() -> None:
+    tel = Telemetry((1.0, 2.0, -1.1), (0.1, 0.0, 0.0), 0.5, False, 0.05, -0.02)
+    assert s.telemetry_from_json(s.telemetry_to_json(tel)) == tel
+    old = {k: v for k, v in s.telemetry_to_json(tel).items() if k not in ("roll_rad", "pitch_rad")}
+    assert s.telemetry_from_json(old) == Telemetry((1.0, 2.0, -1.1), (0.1, 0.0, 0.0), 0.5, False)
+
+
 def test_parameters_of_every_preset_survive_json(tmp_path: Path) -> None:
     for params in PRESETS.values():
         assert s.params_from_json(s.normalised(s.params_to_json(params))) == params

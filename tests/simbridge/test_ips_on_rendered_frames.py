@@ -67,3 +67,30 @@ def test_marker_centroid_where_the_camera_projects_it(name: str) -> None:
     col, row = camera.project((*centre, 0.0), HOVER, LEVEL) or (math.nan, math.nan)
     assert r.flag_marker and r.marker_rc is not None
     assert math.dist(r.marker_rc, (row, col)) < 1.0
+
+
+@pytest.mark.parametrize(
+    ("roll_deg", "pitch_deg", "yaw_deg"), [(0, 0, 0), (8, 0, 0), (0, -10, 30), (-6, 7, -120)]
+)
+def test_tracker_finds_the_marker_on_the_floor_whatever_the_tilt(
+    roll_deg: float, pitch_deg: float, yaw_deg: float
+) -> None:
+    """The body-fixed camera looks elsewhere when the vehicle tilts; the floor point does not
+    move. Level-camera geometry would be off by about 1 m * tan(tilt) (15-20 cm here)."""
+    from companion.core.tracking import PathTracker, rotation_body_to_ned
+    from companion.core.types import Telemetry
+
+    marker = (0.12, -0.08)
+    track = Track("marker", (FAR,), Marker(marker))
+    roll, pitch, yaw = (math.radians(a) for a in (roll_deg, pitch_deg, yaw_deg))
+    frame = Camera(CameraParams(), FloorMap(track)).render(
+        HOVER, rotation_body_to_ned(roll, pitch, yaw)
+    )
+    params = preset("redline")
+    ips = ImageProcessor(params.ips, 160, 120)
+    tracker = PathTracker(params.tracking, params.camera, ips)
+    tel = Telemetry(HOVER, (0.0, 0.0, 0.0), yaw, False, roll, pitch)
+    result = tracker.refine(ips.process(frame), tel, searching=True)
+    found = tracker.marker_ne(result, tel)
+    assert found is not None
+    assert math.dist(found, marker) < 0.01
