@@ -9,8 +9,9 @@ Two weaknesses of Algorithm 2 show on random tracks (see the README's random-tra
 The tracker keeps the paper's annulus but remembers where the vehicle has flown: line pixels
 that lie on the floor already flown over are not candidates, so the sector can be wide (the
 strip behind is never taken for the way on). The marker is the largest surviving blob, not the
-centroid of all of them. It needs the camera's geometry (pixel -> floor metres), which the
-paper's algorithm does not.
+centroid of all of them, and the vehicle is flown onto its floor position. The tracker needs
+the camera's geometry (pixel -> floor metres) and the vehicle's attitude (the camera tilts with
+the body), which the paper's algorithm does not.
 """
 
 from __future__ import annotations

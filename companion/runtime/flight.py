@@ -65,7 +65,8 @@ class Flight:
             on_frame = self._wait(next_s - now)
 
     def _wait(self, seconds: float) -> bool:
-        """Sleep ``seconds``, or less if a new frame arrives first (then True)."""
+        """Sleep ``seconds``, or less if a new frame arrives first (then True). A late tick
+        (``seconds`` <= 0) is a scheduled one, even with a frame waiting."""
         source = self.m._source
         if source is None:
             self.clock.sleep(seconds)
