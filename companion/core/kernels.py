@@ -1,15 +1,16 @@
 """The IPS's per-pixel loops, compiled with numba: colour test, square erosion, disc erosion.
 
 Morphology as in MATLAB (the authors' model): pixels outside the image never erode. Images
-are 0/255 uint8; an erosion is a bitwise AND over its kernel. Every function writes into
-arrays the caller owns and is exact. Compiled once per machine (``cache=True``) and loaded
-from numba's cache afterwards.
+are 0/255 uint8; an erosion is a bitwise AND over its kernel. Every function is exact and
+writes into arrays the caller owns (it allocates a row at most). Compiled once per machine
+(``cache=True``) and loaded from numba's cache afterwards.
 
 Written so that LLVM vectorises the inner loops, which run along contiguous rows:
 - offsets go into slices, never into an index (an index that may be negative costs a
   wrap-around test per element, which stops vectorisation);
 - copies and fills are explicit loops (numba's slice assignment is ~10x slower);
-- arithmetic on colours is float32 (numba widens small integers to 64 bits).
+- colour arithmetic stays narrow, uint8 for the paper's G_G = G_B = 2 and float32 otherwise
+  (numba widens integer arithmetic to 64 bits, four lanes to a vector instead of 32).
 """
 
 from __future__ import annotations
