@@ -118,6 +118,8 @@ class TrackingParams:
     marker_min_px: int = 20  # smallest surviving blob taken for the marker
     land_speed_max_m_s: float = 0.05  # centred and slower than this: land
     marker_damping_s: float = 0.3  # END_MARKER setpoint: the marker minus this x velocity
+    marker_integral_per_s: float = 0.5  # ... plus this x the integral of the remaining error
+    marker_integral_max_m: float = 0.05  # ... up to this far (ArduPilot stops ~2 cm short)
 
     def __post_init__(self) -> None:
         _check(0 < self.sector_rad <= 2 * math.pi, "sector_rad must be in (0, 2*pi]")
@@ -126,6 +128,8 @@ class TrackingParams:
         _check(self.marker_erosion_px >= 1 and self.marker_min_px >= 1, "marker sizes >= 1")
         _check(self.land_speed_max_m_s > 0, "land_speed_max_m_s must be > 0")
         _check(0 <= self.marker_damping_s <= 2, "marker_damping_s must be in 0..2")
+        _check(0 <= self.marker_integral_per_s <= 5, "marker_integral_per_s must be in 0..5")
+        _check(0 <= self.marker_integral_max_m <= 0.5, "marker_integral_max_m must be in 0..0.5")
 
 
 ALGORITHMS = ("paper", "redline")

@@ -14,7 +14,7 @@ from numpy.typing import NDArray
 from companion.core.ips import ImageProcessor, IpsResult
 from companion.core.mission import VISION_STATES, MissionStateMachine, VisionFlags
 from companion.core.params import PilotParams
-from companion.core.planner import DerivativeKick, lead_setpoint
+from companion.core.planner import DerivativeKick, FloorTargetApproach, lead_setpoint
 from companion.core.tracking import PathTracker
 from companion.core.types import Decision, MissionState, Setpoint, Telemetry
 
@@ -42,6 +42,7 @@ class Pilot:
         self._anchor: Setpoint | None = None  # where TAKEOFF, HOLDING and landing hold
         self._yaw_rad: float | None = None  # heading held for the whole flight
         self._marker_ne: tuple[float, float] | None = None  # tracker: the marker on the floor
+        self._approach = FloorTargetApproach(params.tracking)
 
     @property
     def state(self) -> MissionState:
@@ -90,6 +91,7 @@ class Pilot:
         state = self.mission.update(t_s, telemetry, vision, self._latest_s)
         if self._anchor is None or state is not before:
             self._anchor = self._hold_here(telemetry)
+            self._approach.reset()
         return Decision(
             t_s=t_s,
             state=state,
@@ -113,9 +115,8 @@ class Pilot:
             error = (r.error_px[0] + kick[0], r.error_px[1] + kick[1])
             return lead_setpoint(telemetry, error, p.alpha_m_per_px, p.height_m, self._yaw_rad)
         if state is MissionState.END_MARKER and self.tracker and self._marker_ne is not None:
-            tau, (vn, ve, _) = self.tracker.params.marker_damping_s, telemetry.velocity_ned_m_s
-            north, east = self._marker_ne
-            return Setpoint(north - tau * vn, east - tau * ve, -p.height_m, self._yaw_rad)
+            north, east = self._approach.target_ne(t_s, telemetry, self._marker_ne)
+            return Setpoint(north, east, -p.height_m, self._yaw_rad)
         if state is MissionState.END_MARKER and r is not None:
             return lead_setpoint(
                 telemetry, r.marker_error_px, p.beta_m_per_px, p.height_m, self._yaw_rad

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from companion.core.params import PlannerParams
+from companion.core.params import PlannerParams, TrackingParams
 from companion.core.types import Setpoint, Telemetry
 
 
@@ -55,3 +55,38 @@ class DerivativeKick:
             return (0.0, 0.0)
         scale = p.kick_gain_m_per_px / p.alpha_m_per_px
         return (self._kick_px[0] * scale, self._kick_px[1] * scale)
+
+
+class FloorTargetApproach:
+    """Flies onto a point of the floor (Redline's marker approach).
+
+    The horizontal target is the point less ``marker_damping_s`` x velocity (the competition's
+    controller rings on a bare position step), plus the integral of the error left over,
+    which cancels an autopilot's steady offset (ArduPilot holds a few centimetres short of a
+    position target, and the marker's tolerance is 1.7 cm).
+    """
+
+    def __init__(self, params: TrackingParams) -> None:
+        self._params = params
+        self.reset()
+
+    def reset(self) -> None:
+        self._offset = (0.0, 0.0)
+        self._last_s: float | None = None
+
+    def target_ne(
+        self, t_s: float, telemetry: Telemetry, point_ne: tuple[float, float]
+    ) -> tuple[float, float]:
+        """Where to command the vehicle at ``t_s`` to bring it over ``point_ne``."""
+        p = self._params
+        north, east, _ = telemetry.position_ned_m
+        vn, ve, _ = telemetry.velocity_ned_m_s
+        en, ee = point_ne[0] - north, point_ne[1] - east
+        if self._last_s is not None and math.hypot(en, ee) <= p.marker_integral_max_m:
+            k = p.marker_integral_per_s * min(t_s - self._last_s, 0.1)  # near it only: no windup
+            on, oe = self._offset[0] + k * en, self._offset[1] + k * ee
+            scale = min(1.0, p.marker_integral_max_m / max(math.hypot(on, oe), 1e-12))
+            self._offset = (on * scale, oe * scale)
+        self._last_s = t_s
+        tau = p.marker_damping_s
+        return point_ne[0] - tau * vn + self._offset[0], point_ne[1] - tau * ve + self._offset[1]
