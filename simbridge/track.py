@@ -77,6 +77,18 @@ class Track:
     def start(self) -> tuple[float, float]:
         return self.strips[0].start
 
+    def placed(self, origin_ne_m: tuple[float, float], yaw_rad: float) -> Track:
+        """This track in a frame where its (0, 0) is at ``origin_ne_m`` and its north axis is
+        turned ``yaw_rad`` clockwise from that frame's north (``simbridge camera`` --offset,
+        --yaw)."""
+        c, s = math.cos(yaw_rad), math.sin(yaw_rad)
+
+        def move(p: tuple[float, float]) -> tuple[float, float]:
+            return origin_ne_m[0] + c * p[0] - s * p[1], origin_ne_m[1] + s * p[0] + c * p[1]
+
+        strips = tuple(Strip(move(st.start), move(st.end), st.width_m) for st in self.strips)
+        return Track(self.name, strips, Marker(move(self.marker.centre), self.marker.diameter_m))
+
     def bounds(self) -> tuple[float, float, float, float]:
         """(north_min, north_max, east_min, east_max) of every strip end and the marker."""
         pts = [p for s in self.strips for p in (s.start, s.end)]

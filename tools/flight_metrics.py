@@ -1,7 +1,7 @@
 #!/usr/bin/env python3
 """Print a flight's metrics from its flight log (DESIGN.md "Metrics": one definition).
 
-    python tools/flight_metrics.py LOG [--track NAME_OR_CSV] [--json]
+    python tools/flight_metrics.py LOG [--track NAME_OR_CSV [--offset N,E] [--yaw DEG]] [--json]
 
 LOG is a log folder or its flight.mcap. The path and landing errors need the track: lockstep
 logs carry it; for a real flight pass --track (a built-in name or a CSV). Positions are the
@@ -20,19 +20,35 @@ import numpy as np
 
 from companion.flightlog import FlightLog, FlightLogError, read_flight_log
 from companion.flightlog.series import FlightSeries, flight_series
+from simbridge.follow.cli import north_east_arg
 from simbridge.metrics import FlightRecord, compute_metrics
 from simbridge.track import Track, TrackError, parse_track_csv, resolve_track
 
 
-def flight_track(flight: FlightLog, spec: str | None) -> Track | None:
-    """The track given by ``spec``, else the one the log carries (lockstep), else None."""
-    if spec:
-        return resolve_track(spec)
-    csv_text = flight.track_csv
-    if csv_text:
+def add_track_arguments(ap: argparse.ArgumentParser) -> None:
+    """--track, and where ``simbridge camera`` put it in the vehicle's frame (--offset, --yaw)."""
+    ap.add_argument("--track", help="track for path/landing errors (built-in name or CSV); "
+                                    "default: the one in the log, if any")
+    ap.add_argument("--offset", metavar="N,E", type=north_east_arg, default=(0.0, 0.0),
+                    help="local north,east (m) of the track's origin: the vehicle's position "
+                    "when `simbridge camera` started, as its log says (default: 0,0)")
+    ap.add_argument("--yaw", metavar="DEG", type=float, default=0.0,
+                    help="the track's north axis, degrees clockwise from local north "
+                    "(`simbridge camera --yaw`)")
+
+
+def flight_track(flight: FlightLog, args: argparse.Namespace) -> Track | None:
+    """The track of --track, else the one the log carries (lockstep), else None; placed in
+    the vehicle's local frame by --offset and --yaw."""
+    track = None
+    if args.track:
+        track = resolve_track(args.track)
+    elif flight.track_csv:
         name = flight.metadata.get("redline.track", {}).get("name", "recorded")
-        return parse_track_csv(csv_text, name, source=f"{flight.path} (redline.track)")
-    return None
+        track = parse_track_csv(flight.track_csv, name, source=f"{flight.path} (redline.track)")
+    if track is None or (args.offset == (0.0, 0.0) and args.yaw == 0.0):
+        return track
+    return track.placed(args.offset, math.radians(args.yaw))
 
 
 def _pilot_failure(series: FlightSeries) -> str | None:
@@ -128,13 +144,12 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0],
                                  epilog="exit codes: 0 printed, 2 bad log or track")
     ap.add_argument("log", help="flight log folder or .mcap file")
-    ap.add_argument("--track", help="track for path/landing errors (built-in name or CSV); "
-                                    "default: the one in the log, if any")
+    add_track_arguments(ap)
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)
     try:
         flight = read_flight_log(args.log)
-        metrics = flight_metrics(flight, flight_track(flight, args.track))
+        metrics = flight_metrics(flight, flight_track(flight, args))
     except (FlightLogError, TrackError) as exc:
         print(f"flight_metrics: error: {exc}", file=sys.stderr)
         return 2

@@ -24,7 +24,7 @@ from companion.flightlog.series import FlightSeries, flight_series
 from simbridge.track import Track, TrackError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from flight_metrics import flight_track  # a sibling script
+from flight_metrics import add_track_arguments, flight_track  # a sibling script
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -124,13 +124,12 @@ def main(argv: list[str] | None = None) -> int:
                                  epilog="exit codes: 0 written, 2 bad log or track, "
                                         "3 matplotlib missing")
     ap.add_argument("log", help="flight log folder or .mcap file")
-    ap.add_argument("--track", help="track to draw (built-in name or CSV); default: the one "
-                                    "in the log, if any")
+    add_track_arguments(ap)
     ap.add_argument("--out", type=Path, help="PNG to write (default: flight.png beside the log)")
     args = ap.parse_args(argv)
     try:
         flight = read_flight_log(args.log)
-        track = flight_track(flight, args.track)
+        track = flight_track(flight, args)
         out = args.out or flight.path.with_suffix(".png")
         plot_flight(flight, track, out)
     except (FlightLogError, TrackError) as exc:

@@ -77,7 +77,7 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
                    help="a built-in track name or a track CSV file")
     g.add_argument("--random-track", metavar="SEED", type=int, default=None,
                    help="a random track from this seed instead of --track%(default).0s")
-    g.add_argument("--offset", metavar="N,E", type=_north_east, default=None,
+    g.add_argument("--offset", metavar="N,E", type=north_east_arg, default=None,
                    help="local NED north,east (m) of the track's origin (default: the "
                    "vehicle's position when the bridge starts)%(default).0s")
     g.add_argument("--yaw", metavar="DEG", type=float, default=0.0,
@@ -111,7 +111,7 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
                         "%(default).0s")
 
 
-def _north_east(text: str) -> tuple[float, float]:
+def north_east_arg(text: str) -> tuple[float, float]:
     try:
         n, e = (float(v) for v in text.split(","))
     except ValueError as exc:

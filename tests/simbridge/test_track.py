@@ -70,3 +70,22 @@ def test_random_tracks_obey_the_rules() -> None:
 def test_random_track_is_seeded() -> None:
     assert random_track(3) == random_track(3)
     assert random_track(3) != random_track(4)
+
+
+def test_a_placed_track_is_where_the_camera_bridge_puts_it() -> None:
+    """``Track.placed`` (flight_metrics --offset/--yaw) inverts the bridge's TrackPlacement."""
+    import numpy as np
+
+    from simbridge.follow.pose import TrackPlacement
+
+    origin, yaw = (0.7, -1.2), math.radians(353.0)
+    track = builtin_track()
+    local = track.placed(origin, yaw)
+    placement = TrackPlacement(origin, yaw)
+    pairs = [(s.start, t.start) for s, t in zip(track.strips, local.strips, strict=True)]
+    for here, there in [*pairs, (track.marker.centre, local.marker.centre)]:
+        back, _ = placement.to_track((there[0], there[1], 0.0), np.eye(3))
+        assert back[:2] == pytest.approx(here, abs=1e-12)
+    east = track.placed((1.0, 2.0), math.radians(90.0)).strips[0]
+    turn = math.remainder(east.heading_rad - track.strips[0].heading_rad, 2 * math.pi)
+    assert turn == pytest.approx(math.pi / 2)  # yaw turns the track clockwise
