@@ -1,6 +1,6 @@
 """Exact erosion by a disc-like kernel: one centred run of pixels per row (a disc, an ellipse).
 
-A star of the kernel's rim points (a necessary condition, one vectorised pass per point) picks
+A star of the kernel's rim points (a necessary condition, one vectorised pass) picks
 the candidates; :func:`companion.core.kernels.disc_survivors` decides them exactly. On the
 paper's frames the star rejects the 10 cm line everywhere, so the exact test runs on the
 marker alone. Morphology as in MATLAB: pixels outside the image never erode.
@@ -19,7 +19,8 @@ U8 = NDArray[np.uint8]
 IntP = NDArray[np.intp]
 Sums = tuple[int, int, int]  # pixel count, sum of rows, sum of cols
 
-STAR_POINTS = 8  # rim points of the pre-test: on a disc, it rejects lines narrower than ~0.92 x 2r
+STAR_POINTS = 8  # rim points of the pre-test (kernels.erode_star's 8): on a disc, it rejects
+# lines narrower than ~0.92 x 2r
 
 
 def disc_rows(radius2: int) -> list[int]:
@@ -39,17 +40,18 @@ def kernel_rows(kernel: U8) -> list[int]:
 
 
 def star_offsets(half: list[int], points: int) -> tuple[IntP, IntP]:
-    """(dy, dx): the kernel's farthest pixel along each of ``points`` rays from its centre."""
+    """(dy, dx): the kernel's farthest pixel along each of ``points`` rays from its centre
+    (rays of a small kernel may share a pixel: then it comes more than once)."""
     r = len(half) // 2
-    star: set[tuple[int, int]] = set()
+    star: list[tuple[int, int]] = []
     for i in range(points):
         a = 2.0 * math.pi * i / points
         for rad in np.arange(r, -0.25, -0.25).tolist():
             dy, dx = round(rad * math.sin(a)), round(rad * math.cos(a))
             if abs(dy) <= r and abs(dx) <= half[dy + r]:
-                star.add((dy, dx))
+                star.append((dy, dx))
                 break
-    dy, dx = np.array(sorted(star), np.intp).T
+    dy, dx = np.array(star, np.intp).T
     return np.ascontiguousarray(dy), np.ascontiguousarray(dx)
 
 
@@ -61,6 +63,7 @@ class DiscErosion:
         self._half = np.array(half, np.intp)
         self._log2 = np.array([(2 * wd + 1).bit_length() - 1 for wd in half], np.intp)
         self._star = star_offsets(half, STAR_POINTS)
+        self._padded = np.full((height_px + 2 * r, width_px + 2 * r), 255, np.uint8)
         self._survivors = np.empty((height_px, width_px), np.uint8)
         self._pyramid = np.empty(
             (int(self._log2.max()) + 1, height_px, width_px + 2 * r), np.uint8
@@ -68,6 +71,6 @@ class DiscErosion:
 
     def erode(self, img: U8) -> tuple[U8, Sums]:
         """The eroded image (a buffer reused by the next call) and (count, sum rows, sum cols)."""
-        kernels.erode_points(img, *self._star, self._survivors)
+        kernels.erode_star(img, *self._star, self._padded, self._survivors)
         sums = kernels.disc_survivors(img, self._half, self._log2, self._survivors, self._pyramid)
         return self._survivors, sums

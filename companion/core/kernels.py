@@ -130,17 +130,28 @@ def erode_square(src: U8, k: int, anchor: int, rows: U8, cols: U8, out: U8) -> N
 
 
 @_jit
-def erode_points(src: U8, dy: IntP, dx: IntP, out: U8) -> None:
-    """out = erosion of ``src`` by the kernel of offsets (dy[i], dx[i])."""
+def erode_star(src: U8, dy: IntP, dx: IntP, padded: U8, out: U8) -> None:
+    """out = erosion of ``src`` by the 8 offsets (dy[i], dx[i]), in one pass.
+
+    ``padded``: scratch (H + 2 pad, W + 2 pad) whose border the caller set to 255 (outside
+    the image), pad >= every |offset|; the image is copied into its middle.
+    """
     h, w = src.shape
-    _fill(out.reshape(-1), 255)
-    for i in range(dy.size):
-        oy, ox = dy[i], dx[i]
-        x0, x1 = max(0, -ox), min(w, w - ox)
-        for y in range(max(0, -oy), min(h, h - oy)):
-            line, dst = src[y + oy, x0 + ox : x1 + ox], out[y, x0:x1]
-            for x in range(x1 - x0):
-                dst[x] &= line[x]
+    pad = (padded.shape[0] - h) // 2
+    for y in range(h):
+        _copy(src[y], padded[pad + y, pad : pad + w])
+    for y in range(h):
+        r0 = padded[pad + y + dy[0], pad + dx[0] :]
+        r1 = padded[pad + y + dy[1], pad + dx[1] :]
+        r2 = padded[pad + y + dy[2], pad + dx[2] :]
+        r3 = padded[pad + y + dy[3], pad + dx[3] :]
+        r4 = padded[pad + y + dy[4], pad + dx[4] :]
+        r5 = padded[pad + y + dy[5], pad + dx[5] :]
+        r6 = padded[pad + y + dy[6], pad + dx[6] :]
+        r7 = padded[pad + y + dy[7], pad + dx[7] :]
+        dst = out[y]
+        for x in range(w):
+            dst[x] = r0[x] & r1[x] & r2[x] & r3[x] & r4[x] & r5[x] & r6[x] & r7[x]
 
 
 @_jit

@@ -89,7 +89,7 @@ def test_disc_survivors_equal_a_full_disc_erosion(h: int, w: int, r2: int) -> No
         expected = (len(rows), int(rows.sum()), int(cols.sum()))
         star = np.empty_like(img)
         dy, dx = star_offsets(half, 8)
-        kernels.erode_points(img, dy, dx, star)
+        kernels.erode_star(img, dy, dx, np.full((h + 2 * r, w + 2 * r), 255, np.uint8), star)
         assert np.array_equal(star, cv2.erode(img, disc_kernel_points(r, dy, dx)))
         for candidates in (img.copy(), star):  # every set pixel, or the star's condition
             got = kernels.disc_survivors(img, np.array(half, np.intp), log2, candidates, pyramid)
