@@ -131,10 +131,10 @@ class _Formatter(argparse.ArgumentDefaultsHelpFormatter, argparse.RawDescription
 
 
 def _run(args: argparse.Namespace) -> int:
-    from companion.camera_source import Frame, open_camera
+    from companion.adapters.camera import Frame, open_camera
+    from companion.adapters.links import make_link
+    from companion.adapters.vehicle_link import VehicleLink
     from companion.flightlog import FlightLogError
-    from companion.link import make_link
-    from companion.link.base import VehicleLink
     from companion.runtime.clock import WallClock
     from companion.runtime.mission import FrameSourceLike, Mission, RuntimeParams
     from companion.runtime.outcome import ExitCode
@@ -162,7 +162,7 @@ def _run(args: argparse.Namespace) -> int:
         print(f"companion: error: {exc}", file=sys.stderr)
         return int(ExitCode.USAGE)
     if tlog is not None:
-        from companion.link.pymavlink_driver import PymavlinkLink
+        from companion.adapters.pymavlink_link import PymavlinkLink
 
         link: VehicleLink = PymavlinkLink(args.connect, clock=clock.now,
                                           packet_sink=tlog.write_packet)

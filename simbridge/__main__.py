@@ -1,5 +1,5 @@
 """``python -m simbridge`` runs the simbridge command line."""
 
-from simbridge.cli import main
+from simbridge.cli.main import main
 
 raise SystemExit(main())

@@ -17,10 +17,10 @@ import statistics
 import cv2
 
 from companion.core.params import DEFAULT_PRESET, preset
-from simbridge.companion_pilot import CompanionPilot
-from simbridge.lockstep import LockstepParams, fly
-from simbridge.metrics import compute_metrics
-from simbridge.track import resolve_track
+from simbridge.harness.companion_pilot import CompanionPilot
+from simbridge.lockstep.metrics import compute_metrics
+from simbridge.lockstep.runner import LockstepParams, fly
+from simbridge.world.track import resolve_track
 
 
 def main() -> int:

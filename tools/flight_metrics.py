@@ -20,9 +20,9 @@ import numpy as np
 
 from companion.flightlog import FlightLog, FlightLogError, read_flight_log
 from companion.flightlog.series import FlightSeries, flight_series
-from simbridge.follow.cli import north_east_arg
-from simbridge.metrics import FlightRecord, compute_metrics
-from simbridge.track import Track, TrackError, parse_track_csv, resolve_track
+from simbridge.cli.camera import north_east_arg
+from simbridge.lockstep.metrics import FlightRecord, compute_metrics
+from simbridge.world.track import Track, TrackError, parse_track_csv, resolve_track
 
 
 def add_track_arguments(ap: argparse.ArgumentParser) -> None:

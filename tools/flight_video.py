@@ -25,10 +25,10 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.core.ips import IpsResult
-from companion.core.overlay import draw_overlay
 from companion.core.types import Decision
 from companion.flightlog import FlightLog, FlightLogError, FrameCall, read_flight_log
 from companion.replay import first_difference, replay_calls
+from companion.view.overlay import draw_overlay
 
 log = logging.getLogger("flight_video")
 

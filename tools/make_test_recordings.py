@@ -21,12 +21,12 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from companion.core.params import DEFAULT_PRESET, PRESETS, preset
-from simbridge.camera import CameraParams
-from simbridge.floor import FloorParams
-from simbridge.fly import fly_recorded
-from simbridge.lockstep import LockstepParams
-from simbridge.metrics import compute_metrics
-from simbridge.track import parse_track_csv
+from simbridge.harness.fly import fly_recorded
+from simbridge.lockstep.metrics import compute_metrics
+from simbridge.lockstep.runner import LockstepParams
+from simbridge.sensors.camera import CameraParams
+from simbridge.world.floor import FloorParams
+from simbridge.world.track import parse_track_csv
 
 REPO = Path(__file__).resolve().parents[1]
 

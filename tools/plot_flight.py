@@ -21,7 +21,7 @@ import numpy as np
 from companion.core.types import MissionState
 from companion.flightlog import FlightLog, FlightLogError, read_flight_log
 from companion.flightlog.series import FlightSeries, flight_series
-from simbridge.track import Track, TrackError
+from simbridge.world.track import Track, TrackError
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 from flight_metrics import add_track_arguments, flight_track  # a sibling script

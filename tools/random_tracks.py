@@ -15,10 +15,10 @@ import logging
 import sys
 
 from companion.core.params import PRESETS, preset
-from simbridge.companion_pilot import CompanionPilot
-from simbridge.lockstep import LockstepParams, fly
-from simbridge.metrics import compute_metrics
-from simbridge.track import random_track
+from simbridge.harness.companion_pilot import CompanionPilot
+from simbridge.lockstep.metrics import compute_metrics
+from simbridge.lockstep.runner import LockstepParams, fly
+from simbridge.world.track import random_track
 
 
 @dataclasses.dataclass(frozen=True)

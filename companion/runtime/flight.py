@@ -6,8 +6,8 @@ import enum
 import logging
 from typing import TYPE_CHECKING
 
+from companion.adapters.vehicle_link import CommandRefused, LinkError, LinkLost, OffboardRejected
 from companion.core.types import Decision, MissionState, Setpoint, Telemetry
-from companion.link.base import CommandRefused, LinkError, LinkLost, OffboardRejected
 from companion.runtime.outcome import ExitCode, Outcome
 
 if TYPE_CHECKING:

@@ -12,11 +12,8 @@ from typing import Any, Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.camera_source import CameraError, Frame
-from companion.core.params import PilotParams
-from companion.core.types import Decision, MissionState, Telemetry
-from companion.flightlog import FlightRecorder, RecorderLogHandler, RecordingPilot
-from companion.link.base import (
+from companion.adapters.camera import CameraError, Frame
+from companion.adapters.vehicle_link import (
     CommandRefused,
     LinkError,
     LinkLost,
@@ -24,6 +21,9 @@ from companion.link.base import (
     NotReady,
     VehicleLink,
 )
+from companion.core.params import PilotParams
+from companion.core.types import Decision, MissionState, Telemetry
+from companion.flightlog import FlightRecorder, RecorderLogHandler, RecordingPilot
 from companion.runtime.clock import Clock, WallClock
 from companion.runtime.flight import Flight
 from companion.runtime.outcome import ExitCode, Outcome
@@ -44,7 +44,7 @@ class PilotLike(Protocol):
 
 
 class FrameSourceLike(Protocol):
-    """What the runtime needs of :class:`companion.camera_source.FrameSource`."""
+    """What the runtime needs of :class:`companion.adapters.camera.FrameSource`."""
 
     def latest(self) -> Frame | None: ...
 

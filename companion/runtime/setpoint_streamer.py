@@ -7,8 +7,8 @@ import threading
 
 import numpy as np
 
+from companion.adapters.vehicle_link import LinkError, VehicleLink
 from companion.core.types import Setpoint
-from companion.link.base import LinkError, VehicleLink
 from companion.runtime.clock import Clock
 
 log = logging.getLogger(__name__)

@@ -33,7 +33,6 @@ import numpy as np
 from numpy.typing import NDArray
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.camera import Camera, CameraError
 from simbridge.follow.pose import (
     FollowError,
     NoTelemetryError,
@@ -51,6 +50,7 @@ from simbridge.follow.telemetry import (
     position_sample,
 )
 from simbridge.mavlink.camera_component import CameraComponent, Message, is_camera_command
+from simbridge.sensors.camera import Camera, CameraError
 
 M = mavlink2
 log = logging.getLogger(__name__)

@@ -23,8 +23,8 @@ from collections.abc import Mapping
 
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.autopilot import Autopilot
-from simbridge.autopilot_modes import CommandResult, FlightMode, LandedState, Severity
+from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
 from simbridge.mavlink.common import CommandArgs, Message, Persona, Reply
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.params import INT8, INT16, INT32, REAL32, Param, ParamEncoding, ParamTable

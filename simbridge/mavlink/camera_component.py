@@ -10,8 +10,8 @@ always on, so VIDEO_START/STOP_STREAMING and SET_CAMERA_MODE (video) are accepte
 else is UNSUPPORTED. VIDEO_STREAM_INFORMATION also follows every CAMERA_INFORMATION unasked, so
 a client that polls for streams slowly (MAVSDK: every 20 s) has the uri at discovery.
 
-The stream is MJPEG over HTTP (:mod:`simbridge.video`). MAVLink has no MJPEG stream type; the
-``http://.../stream.mjpg`` uri is what clients (cv2.VideoCapture, a browser) open, and the type
+The stream is MJPEG over HTTP (:mod:`simbridge.realtime.video`). MAVLink has no MJPEG stream type;
+the ``http://.../stream.mjpg`` uri is what clients (cv2.VideoCapture, a browser) open, and the type
 field says TCP_MPEG, the nearest: an MPEG-family stream over TCP.
 """
 
@@ -24,9 +24,9 @@ from typing import TypeAlias
 
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.autopilot_modes import CommandResult
-from simbridge.camera import CameraParams
+from simbridge.autopilot.modes import CommandResult
 from simbridge.mavlink.messages import time_boot_ms
+from simbridge.sensors.camera import CameraParams
 
 M = mavlink2
 log = logging.getLogger(__name__)

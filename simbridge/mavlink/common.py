@@ -1,9 +1,9 @@
 """What every persona shares: command plumbing, the message-protocol microservices (intervals,
 REQUEST_MESSAGE, parameters, TIMESYNC, home), position targets and STATUSTEXT.
 
-A persona translates MAVLink to and from :class:`simbridge.autopilot.Autopilot`; the subclasses
-(:mod:`.px4`, :mod:`.ardupilot`) add what differs: heartbeat mode encoding, mode switching,
-take-off semantics, parameter names, default stream rates, AUTOPILOT_VERSION. No I/O here: a
+A persona translates MAVLink to and from :class:`simbridge.autopilot.commands.Autopilot`; the
+subclasses (:mod:`.px4`, :mod:`.ardupilot`) add what differs: heartbeat mode encoding, mode
+switching, take-off semantics, parameter names, default stream rates, AUTOPILOT_VERSION. No I/O here: a
 handler gets a ``reply`` callable (it sends from the autopilot component on the link the request
 came in on) and broadcasts are queued for :class:`simbridge.mavlink.server.MavlinkServer`.
 
@@ -24,9 +24,9 @@ from typing import ClassVar, TypeAlias
 
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.autopilot import Autopilot
-from simbridge.autopilot_modes import CommandResult, Severity
-from simbridge.autopilot_telemetry import VehicleTelemetry
+from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.modes import CommandResult, Severity
+from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.mavlink import messages
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.params import ParamEncoding, ParamTable

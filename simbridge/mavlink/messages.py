@@ -10,7 +10,7 @@ import math
 
 from pymavlink.dialects.v20 import all as mav
 
-from simbridge.autopilot_telemetry import VehicleTelemetry
+from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.mavlink.geo import Home
 
 # SYS_STATUS sensor bits a healthy simulated vehicle reports present, enabled and healthy

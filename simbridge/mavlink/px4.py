@@ -21,7 +21,7 @@ from collections.abc import Mapping
 
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.autopilot_modes import CommandResult, FlightMode, Severity
+from simbridge.autopilot.modes import CommandResult, FlightMode, Severity
 from simbridge.mavlink.common import CommandArgs, Message, Persona, Reply
 from simbridge.mavlink.params import INT32, REAL32, Param, ParamEncoding, ParamTable
 

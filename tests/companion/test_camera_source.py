@@ -14,7 +14,7 @@ import cv2
 import numpy as np
 import pytest
 
-from companion.camera_source import (
+from companion.adapters.camera import (
     CameraError,
     FrameSource,
     SourceParams,

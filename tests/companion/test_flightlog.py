@@ -224,7 +224,7 @@ def test_sigkill_of_a_recording_simbridge_fly_leaves_a_replayable_log(tmp_path: 
 
 def test_simbridge_fly_logs_by_default_and_not_with_no_log(tmp_path: Path,
                                                            monkeypatch: pytest.MonkeyPatch) -> None:
-    from simbridge.cli import main
+    from simbridge.cli.main import main
 
     (tmp_path / "t.csv").write_text("strip_start,0.02,0,0.1\nstrip_end,0.5,0,0.1\n"
                                     "marker,0.65,0,0.2\n")

@@ -11,8 +11,8 @@ import pytest
 from numpy.typing import NDArray
 
 from companion.core.ips import FrameError, ImageProcessor, IpsResult
-from companion.core.overlay import VTP_RGB, draw_overlay
 from companion.core.params import IpsParams, preset
+from companion.view.overlay import VTP_RGB, draw_overlay
 
 W, H = 160, 120
 GREY = (128, 128, 128)

@@ -9,10 +9,10 @@ from collections.abc import Iterator
 import pytest
 from test_link_pymavlink import FakeVehicle, M, _free_udp_port
 
+from companion.adapters.links import make_link
+from companion.adapters.mavsdk_link import MavsdkLink, mavsdk_url
+from companion.adapters.vehicle_link import AutopilotKind, LinkError, NoHeartbeat
 from companion.core.types import Setpoint
-from companion.link import make_link
-from companion.link.base import AutopilotKind, LinkError, NoHeartbeat
-from companion.link.mavsdk_driver import MavsdkLink, mavsdk_url
 
 
 @pytest.mark.parametrize(("given", "url"), [

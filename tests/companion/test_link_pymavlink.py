@@ -16,16 +16,16 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
-from companion.core.types import Setpoint
-from companion.link.base import (
+from companion.adapters.pymavlink_connection import PymavlinkParams
+from companion.adapters.pymavlink_link import PymavlinkLink, mode_name
+from companion.adapters.vehicle_link import (
     AutopilotKind,
     CommandRefused,
     LinkLost,
     NoHeartbeat,
     OffboardRejected,
 )
-from companion.link.pymavlink_connection import PymavlinkParams
-from companion.link.pymavlink_driver import PymavlinkLink, mode_name
+from companion.core.types import Setpoint
 
 M = mav2
 FAST = PymavlinkParams(ack_timeout_s=0.05, heartbeat_timeout_s=0.5, mode_confirm_s=0.5)

@@ -16,10 +16,8 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from companion.camera_source import CameraError, Frame
-from companion.core.params import PilotParams
-from companion.core.types import Decision, MissionState, Setpoint, Telemetry
-from companion.link.base import (
+from companion.adapters.camera import CameraError, Frame
+from companion.adapters.vehicle_link import (
     AutopilotKind,
     CommandRefused,
     NoHeartbeat,
@@ -29,6 +27,8 @@ from companion.link.base import (
     VehicleInfo,
     VehicleLink,
 )
+from companion.core.params import PilotParams
+from companion.core.types import Decision, MissionState, Setpoint, Telemetry
 from companion.runtime.mission import FrameSourceLike, Mission, RuntimeParams
 from companion.runtime.outcome import ExitCode, Outcome
 

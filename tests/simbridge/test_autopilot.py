@@ -8,10 +8,10 @@ import time
 import numpy as np
 import pytest
 
-from simbridge.autopilot import Autopilot
-from simbridge.autopilot_modes import CommandResult, FlightMode, LandedState, Severity
-from simbridge.autopilot_params import AutopilotError, AutopilotRules, EstimateNoise
-from simbridge.autopilot_telemetry import VehicleTelemetry
+from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
+from simbridge.autopilot.rules import AutopilotError, AutopilotRules, EstimateNoise
+from simbridge.autopilot.telemetry import VehicleTelemetry
 
 Target = tuple[float, float, float, float]
 

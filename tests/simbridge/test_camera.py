@@ -15,9 +15,9 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from simbridge.camera import Camera, CameraError, CameraParams
-from simbridge.floor import FloorError, FloorMap, FloorParams
-from simbridge.track import Marker, Strip, Track, builtin_track
+from simbridge.sensors.camera import Camera, CameraError, CameraParams
+from simbridge.world.floor import FloorError, FloorMap, FloorParams
+from simbridge.world.track import Marker, Strip, Track, builtin_track
 
 FAR_MARKER = Marker((6.0, 6.0))  # every Track needs a marker; this one is out of view
 LEVEL = np.eye(3)

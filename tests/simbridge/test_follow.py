@@ -18,10 +18,8 @@ import pytest
 from numpy.typing import NDArray
 from pymavlink.dialects.v20 import all as M  # noqa: N812 (pymavlink's module is 'all')
 
-from simbridge.camera import Camera, CameraParams
-from simbridge.floor import FloorMap
+from simbridge.cli.camera import EXIT_CONFIG, EXIT_NO_VEHICLE, add_camera_arguments, run_camera
 from simbridge.follow.bridge import CameraConflictError, FollowBridge, FollowParams
-from simbridge.follow.cli import EXIT_CONFIG, EXIT_NO_VEHICLE, add_camera_arguments, run_camera
 from simbridge.follow.link import FollowLink, VehicleLinkLostError
 from simbridge.follow.pose import (
     AttitudeSample,
@@ -44,8 +42,10 @@ from simbridge.follow.telemetry import (
     position_sample,
 )
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.track import parse_track_csv
-from simbridge.vehicle import euler_from_quaternion, quaternion_from_euler
+from simbridge.sensors.camera import Camera, CameraParams
+from simbridge.vehicle.quadrotor import euler_from_quaternion, quaternion_from_euler
+from simbridge.world.floor import FloorMap
+from simbridge.world.track import parse_track_csv
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 SHORT_TRACK = parse_track_csv(

@@ -10,9 +10,9 @@ import pytest
 
 from companion.core.ips import ImageProcessor
 from companion.core.params import preset
-from simbridge.camera import Camera, CameraParams
-from simbridge.floor import FloorMap
-from simbridge.track import Marker, Strip, Track
+from simbridge.sensors.camera import Camera, CameraParams
+from simbridge.world.floor import FloorMap
+from simbridge.world.track import Marker, Strip, Track
 
 HOVER = (0.0, 0.0, -1.1)  # body at 1.1 m: the camera 1 m above the floor
 LEVEL = np.eye(3)

@@ -10,12 +10,12 @@ import sys
 import pytest
 
 from companion.core.params import DEFAULT_PRESET, paper_alpha, preset
-from simbridge.autopilot_params import AutopilotError
-from simbridge.camera import CameraParams
-from simbridge.companion_pilot import CompanionPilot
-from simbridge.lockstep import LockstepParams, fly
-from simbridge.metrics import Metrics, compute_metrics
-from simbridge.track import Track, builtin_track, random_track
+from simbridge.autopilot.rules import AutopilotError
+from simbridge.harness.companion_pilot import CompanionPilot
+from simbridge.lockstep.metrics import Metrics, compute_metrics
+from simbridge.lockstep.runner import LockstepParams, fly
+from simbridge.sensors.camera import CameraParams
+from simbridge.world.track import Track, builtin_track, random_track
 
 
 def mission(track: Track, name: str = "paper", alpha: float | None = None,

@@ -12,15 +12,15 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import all as mav
 
-from simbridge.autopilot import Autopilot
-from simbridge.camera import Camera, CameraParams
-from simbridge.cli import build_parser
-from simbridge.floor import FloorMap
+from simbridge.autopilot.commands import Autopilot
+from simbridge.cli.main import build_parser
+from simbridge.cli.serve import open_video
 from simbridge.mavlink.link import MavlinkLink
-from simbridge.realtime import RealtimeLoop
-from simbridge.serve import open_video
-from simbridge.track import builtin_track
-from simbridge.video import MjpegServer
+from simbridge.realtime.loop import RealtimeLoop
+from simbridge.realtime.video import MjpegServer
+from simbridge.sensors.camera import Camera, CameraParams
+from simbridge.world.floor import FloorMap
+from simbridge.world.track import builtin_track
 
 
 def _free_udp_port() -> int:

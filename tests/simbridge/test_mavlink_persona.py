@@ -11,15 +11,15 @@ import math
 import pytest
 from pymavlink.dialects.v20 import all as mav
 
-from simbridge.autopilot import Autopilot
-from simbridge.autopilot_modes import FlightMode
-from simbridge.autopilot_params import AutopilotRules
-from simbridge.camera import CameraParams
+from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.modes import FlightMode
+from simbridge.autopilot.rules import AutopilotRules
 from simbridge.mavlink.ardupilot import ArduPilotPersona
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.common import Persona
 from simbridge.mavlink.px4 import Px4Persona
 from simbridge.mavlink.server import MavlinkServer
+from simbridge.sensors.camera import CameraParams
 
 CLIENT = (255, 190)  # a GCS-like client: sysid 255, compid 190
 AUTO_LOITER, AUTO_TAKEOFF, OFFBOARD, AUTO_LAND = 50593792, 33816576, 393216, 100925440

@@ -4,7 +4,7 @@ import math
 
 import pytest
 
-from simbridge.track import (
+from simbridge.world.track import (
     TrackError,
     builtin_track,
     parse_track_csv,

@@ -7,14 +7,14 @@ import time
 
 import pytest
 
-from simbridge.controller import (
+from simbridge.vehicle.controller import (
     CascadeParams,
     ControllerError,
     MinidroneParams,
     PositionController,
     controller_preset,
 )
-from simbridge.vehicle import (
+from simbridge.vehicle.quadrotor import (
     MamboParams,
     Mixer,
     Quadrotor,

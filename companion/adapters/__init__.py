@@ -1,0 +1,1 @@
+"""The companion's adapters to the outside: vehicle links (pymavlink, MAVSDK) and cameras."""

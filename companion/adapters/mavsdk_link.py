@@ -1,0 +1,343 @@
+"""The MAVSDK vehicle link (``--driver mavsdk``): MAVSDK 4's Action, Offboard and Telemetry plugins.
+
+MAVSDK 4 (the ``mavsdk`` package) is a ctypes binding over the bundled ``libcmavsdk.so``; no
+``mavsdk_server`` runs. MAVSDK owns the wire protocol; what it does, as used here:
+
+* Connection URLs are MAVSDK's: pymavlink-style strings are converted
+  (``udpin:0.0.0.0:14540`` -> ``udpin://0.0.0.0:14540``, ``udpout:H:P`` -> ``udpout://H:P``,
+  ``tcp:H:P`` -> ``tcpout://H:P``, ``tcpin:H:P`` -> ``tcpin://H:P``,
+  ``/dev/ttyUSB0,57600`` -> ``serial:///dev/ttyUSB0:57600``); MAVSDK URLs pass unchanged.
+* It identifies as a companion computer (ComponentType.COMPANION_COMPUTER: the vehicle's sysid,
+  compid 195), sends HEARTBEAT at 1 Hz, asks AUTOPILOT_VERSION, HOME_POSITION and the message
+  intervals set below (SET_MESSAGE_INTERVAL), and drops a system after 3 s without heartbeat.
+* Action: arm (ARM 400), set_takeoff_altitude (PX4: MIS_TAKEOFF_ALT) + takeoff (NAV_TAKEOFF;
+  on ArduPilot GUIDED first and p7 = altitude), land (NAV_LAND), hold (PX4 AUTO.LOITER),
+  disarm. Commands are resent after 0.5 s without COMMAND_ACK, 3 times.
+* Offboard: set_position_ned sends SET_POSITION_TARGET_LOCAL_NED (LOCAL_NED, position + yaw,
+  0x09F8); once started MAVSDK also repeats the last setpoint at 20 Hz itself. start() is
+  DO_SET_MODE OFFBOARD (ArduPilot: GUIDED), refused without a prior setpoint.
+* Telemetry: position_velocity_ned (LOCAL_POSITION_NED), attitude_euler (ATTITUDE), landed
+  state (EXTENDED_SYS_STATE), armed and flight mode (HEARTBEAT), home (HOME_POSITION),
+  status_text (STATUSTEXT), each stored with its arrival time by MAVSDK's callback thread.
+* Camera discovery: MavlinkDirect sends REQUEST_MESSAGE 269 (then legacy 2504) to compids
+  100..105 and reads the ``uri`` of the VIDEO_STREAM_INFORMATION replies.
+"""
+
+from __future__ import annotations
+
+import json
+import logging
+import math
+import threading
+import time
+from collections import deque
+from typing import Any
+
+from companion.adapters.vehicle_link import (
+    AutopilotKind,
+    Clock,
+    CommandRefused,
+    LinkError,
+    LinkLost,
+    NoHeartbeat,
+    NotReady,
+    OffboardRejected,
+    TelemetrySample,
+    VehicleInfo,
+    VehicleLink,
+    yaw_deg,
+)
+from companion.core.types import Setpoint, Telemetry
+
+log = logging.getLogger(__name__)
+
+CAMERA_COMPIDS = range(100, 106)  # MAV_COMP_ID_CAMERA .. CAMERA6
+TELEMETRY_RATE_HZ = 50.0  # position and attitude; as the pymavlink driver asks
+_LANDED_RATE_HZ = 5.0  # PX4's default EXTENDED_SYS_STATE rate
+
+
+def mavsdk_url(connection: str) -> str:
+    """A MAVSDK connection URL from a pymavlink connection string (or a MAVSDK URL)."""
+    if "://" in connection:
+        return connection
+    kind, _, rest = connection.partition(":")
+    mapping = {"udpin": "udpin", "udpout": "udpout", "udp": "udpin", "tcp": "tcpout",
+               "tcpin": "tcpin"}
+    if kind in mapping and rest:
+        return f"{mapping[kind]}://{rest}"
+    if connection.startswith("/") or connection.upper().startswith("COM"):
+        device, _, baud = connection.partition(",")
+        return f"serial://{device}:{baud or 57600}"
+    raise LinkError(f"cannot turn {connection!r} into a MAVSDK connection URL; give one of "
+                    "udpin:H:P, udpout:H:P, tcp:H:P, tcpin:H:P, /dev/ttyUSB0,57600 or a "
+                    "MAVSDK URL such as udpin://0.0.0.0:14540")
+
+
+def _mavsdk_log(level: Any, message: str, file: str | None, line: int) -> bool:
+    log.log({0: logging.DEBUG, 1: logging.DEBUG, 2: logging.WARNING}.get(int(level),
+            logging.ERROR), "mavsdk: %s", message)
+    return True  # suppress MAVSDK's own printing
+
+
+class MavsdkLink(VehicleLink):
+    """A :class:`VehicleLink` over MAVSDK; opens nothing until :meth:`connect`."""
+
+    def __init__(self, connection: str, clock: Clock = time.monotonic) -> None:
+        self.connection = connection
+        self.url = mavsdk_url(connection)
+        self._clock = clock
+        self._lock = threading.Lock()
+        self._sdk: Any = None
+        self._system: Any = None
+        self._action: Any = None
+        self._offboard: Any = None
+        self._telemetry: Any = None
+        self._kind: AutopilotKind | None = None
+        self._position: tuple[float, ...] | None = None
+        self._position_s = 0.0
+        self._yaw_rad: float | None = None
+        self._roll_pitch_rad = (0.0, 0.0)
+        self._landed_state: int | None = None
+        self._armed = False
+        self._mode = "UNKNOWN"
+        self._home = False
+        self._texts: deque[tuple[float, str]] = deque(maxlen=50)
+        self._last_connected_s: float | None = None
+
+    def connect(self, timeout_s: float) -> VehicleInfo:
+        from mavsdk import Autopilot, ComponentType, Configuration, ConnectionResult, Mavsdk
+        from mavsdk.logging import log_subscribe
+
+        log_subscribe(_mavsdk_log)
+        self._sdk = Mavsdk(Configuration.create_with_component_type(
+            ComponentType.COMPANION_COMPUTER))
+        result = self._sdk.add_any_connection(self.url)
+        if result != ConnectionResult.SUCCESS:
+            raise LinkError(f"MAVSDK cannot open {self.url!r}: {ConnectionResult(result).name}")
+        system = self._sdk.first_autopilot(timeout_s)
+        if system is None:
+            self.close()
+            raise NoHeartbeat(self.connection, timeout_s, f"MAVSDK listened on {self.url}; is "
+                              "the autopilot sending there (PX4 SITL: udpin://0.0.0.0:14540)?")
+        self._system = system
+        kind = system.autopilot_type()
+        self._kind = AutopilotKind.ARDUPILOT if kind == Autopilot.ARDUPILOT else AutopilotKind.PX4
+        self._last_connected_s = self._clock()
+        self._subscribe()
+        sysid = int(system.get_system_id())
+        log.info("MAVSDK connected to %s on %s (sysid %d)", self._kind.value, self.url, sysid)
+        return VehicleInfo(self._kind, sysid, 1, self.connection, "mavsdk")
+
+    def _subscribe(self) -> None:
+        from mavsdk.plugins.action import Action
+        from mavsdk.plugins.offboard import Offboard
+        from mavsdk.plugins.telemetry import Telemetry as TelemetryPlugin
+
+        self._action = Action(self._system)
+        self._offboard = Offboard(self._system)
+        tel = self._telemetry = TelemetryPlugin(self._system)
+        tel.subscribe_position_velocity_ned(self._on_position)
+        tel.subscribe_attitude_euler(self._on_attitude)
+        tel.subscribe_landed_state(self._on_landed)
+        tel.subscribe_armed(self._on_armed)
+        tel.subscribe_flight_mode(self._on_mode)
+        tel.subscribe_home(self._on_home)
+        tel.subscribe_status_text(self._on_text)
+
+    # MAVSDK's callback thread: store and return.
+    def _on_position(self, pv: Any, _: Any) -> None:
+        p, v = pv.position, pv.velocity
+        with self._lock:
+            self._position = (p.north_m, p.east_m, p.down_m, v.north_m_s, v.east_m_s, v.down_m_s)
+            self._position_s = self._clock()
+
+    def _on_attitude(self, euler: Any, _: Any) -> None:
+        with self._lock:
+            self._roll_pitch_rad = (math.radians(float(euler.roll_deg)),
+                                    math.radians(float(euler.pitch_deg)))
+            self._yaw_rad = math.radians(float(euler.yaw_deg))
+
+    def _on_landed(self, state: Any, _: Any) -> None:
+        with self._lock:
+            self._landed_state = int(state)
+
+    def _on_armed(self, armed: Any, _: Any) -> None:
+        with self._lock:
+            self._armed = bool(armed)
+
+    def _on_mode(self, mode: Any, _: Any) -> None:
+        name = getattr(mode, "name", str(mode))
+        with self._lock:
+            changed, self._mode = self._mode != name, name
+        if changed:
+            log.info("flight mode %s", name)
+
+    def _on_home(self, _home: Any, __: Any) -> None:
+        with self._lock:
+            self._home = True
+
+    def _on_text(self, text: Any, _: Any) -> None:
+        with self._lock:
+            self._texts.append((self._clock(), str(text.text)))
+        log.info("autopilot says: %s", text.text)
+
+    def wait_ready(self, timeout_s: float) -> None:
+        tel = self._telemetry
+        for setter, rate in ((tel.set_rate_position_velocity_ned, TELEMETRY_RATE_HZ),
+                             (tel.set_rate_attitude_euler, TELEMETRY_RATE_HZ),
+                             (tel.set_rate_landed_state, _LANDED_RATE_HZ)):
+            try:
+                setter(rate)
+            except Exception as exc:  # the vehicle's default rates may do
+                log.warning("MAVSDK could not set a telemetry rate: %s", exc)
+        deadline = time.monotonic() + timeout_s
+        while True:
+            with self._lock:
+                missing = [what for what, ok in (
+                    ("no local position (LOCAL_POSITION_NED)", self._position is not None),
+                    ("no attitude", self._yaw_rad is not None),
+                    ("no home position", self._home)) if not ok]
+            if not missing:
+                return
+            self.ensure_alive()
+            if time.monotonic() >= deadline:
+                raise NotReady(f"{self._kind.value if self._kind else 'vehicle'} on "
+                               f"{self.url} not ready after {timeout_s:.0f} s: "
+                               + "; ".join(missing))
+            time.sleep(0.05)
+
+    def _refused(self, what: str, exc: Exception, since_s: float,
+                 error: type[CommandRefused] = CommandRefused) -> CommandRefused:
+        time.sleep(0.1)  # the STATUSTEXT explaining a refusal may trail the ACK
+        texts = self.recent_statustexts(since_s=since_s - 0.05)
+        result = getattr(getattr(exc, "result", None), "name", str(exc))
+        return error(what, result, texts[-1] if texts else None)
+
+    def _do(self, what: str, call: Any, *args: Any,
+            error: type[CommandRefused] = CommandRefused) -> None:
+        from mavsdk import MavsdkError
+
+        since = self._clock()
+        try:
+            call(*args)
+        except MavsdkError as exc:
+            raise self._refused(what, exc, since, error) from None
+
+    def arm(self) -> None:
+        self._do("arm", self._action.arm)
+        log.info("armed")
+
+    def takeoff(self, altitude_m: float) -> None:
+        try:
+            self._action.set_takeoff_altitude(altitude_m)
+        except Exception as exc:
+            log.warning("MAVSDK could not set the take-off altitude (%s): the vehicle's own "
+                        "applies", exc)
+        self._do("takeoff", self._action.takeoff)
+        log.info("taking off to %.2f m", altitude_m)
+
+    def start_offboard(self) -> None:
+        self._do("offboard start", self._offboard.start, error=OffboardRejected)
+        log.info("offboard started")
+
+    def send_setpoint(self, setpoint: Setpoint) -> None:
+        from mavsdk.plugins.offboard import PositionNedYaw
+
+        try:
+            self._offboard.set_position_ned(PositionNedYaw(
+                setpoint.north_m, setpoint.east_m, setpoint.down_m, yaw_deg(setpoint.yaw_rad)))
+        except Exception as exc:  # MAVSDK refuses while it has no system: the link check says
+            log.debug("setpoint not sent: %s", exc)
+
+    def land(self) -> None:
+        self._do("land", self._action.land)
+        log.info("landing")
+
+    def hold(self) -> None:
+        self._do("hold", self._action.hold)
+
+    def disarm(self) -> None:
+        self._do("disarm", self._action.disarm)
+
+    def telemetry(self) -> TelemetrySample | None:
+        with self._lock:
+            pos, yaw = self._position, self._yaw_rad
+            if pos is None or yaw is None:
+                return None
+            tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw,
+                            self._landed_state == 1,  # LandedState.ON_GROUND
+                            *self._roll_pitch_rad)
+            return TelemetrySample(self._position_s, tel)
+
+    def in_offboard(self) -> bool:
+        return self._mode == "OFFBOARD"  # MAVSDK shows ArduPilot GUIDED as OFFBOARD too
+
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    @property
+    def landed(self) -> bool:
+        return self._landed_state == 1
+
+    @property
+    def flight_mode(self) -> str:
+        return self._mode
+
+    def ensure_alive(self) -> None:
+        if self._system is None:
+            raise LinkLost(f"MAVSDK link {self.url} is closed")
+        if not self._system.is_connected():
+            raise LinkLost(f"MAVSDK lost the vehicle on {self.url} (no heartbeat for 3 s)")
+
+    def recent_statustexts(self, since_s: float | None = None) -> list[str]:
+        with self._lock:
+            return [text for t, text in self._texts if since_s is None or t >= since_s]
+
+    def video_stream_uris(self, timeout_s: float) -> list[str]:
+        """The MAVLink camera protocol through MavlinkDirect (MAVSDK 4's Camera plugin does
+        not ask for VIDEO_STREAM_INFORMATION until it has a camera definition file)."""
+        from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
+
+        direct = MavlinkDirect(self._system)
+        uris: list[str] = []
+        lock = threading.Event()
+
+        def on_info(msg: Any, _: Any) -> None:
+            try:
+                uri = str(json.loads(msg.fields_json).get("uri", ""))
+            except ValueError:
+                return
+            if uri and uri not in uris:
+                uris.append(uri)
+                log.info("camera %d advertises stream %s", msg.component_id, uri)
+                lock.set()
+
+        direct.subscribe_message("VIDEO_STREAM_INFORMATION", on_info)
+        sysid = int(self._system.get_system_id())
+        known = [c for c in self._system.component_ids() if c in CAMERA_COMPIDS]
+        order = known + [c for c in CAMERA_COMPIDS if c not in known]
+        deadline, legacy = time.monotonic() + timeout_s, False
+        while not lock.is_set() and time.monotonic() < deadline:
+            for compid in order:
+                command, p1 = (2504, 0) if legacy else (512, 269)  # legacy, or REQUEST_MESSAGE
+                fields = {"target_system": sysid, "target_component": compid,
+                          "command": command, "confirmation": 0, "param1": p1,
+                          **{f"param{i}": 0 for i in range(2, 8)}}
+                try:
+                    direct.send_message(MavlinkMessage("COMMAND_LONG", sysid, 195, sysid,
+                                                       compid, json.dumps(fields)))
+                except Exception as exc:
+                    log.debug("camera request not sent: %s", exc)
+            legacy = not legacy
+            lock.wait(0.5)
+        return list(uris)
+
+    def close(self) -> None:
+        sdk, self._sdk, self._system = self._sdk, None, None
+        self._action = self._offboard = self._telemetry = None
+        if sdk is not None:
+            try:
+                sdk.destroy()
+            except Exception as exc:  # closing must not raise
+                log.debug("MAVSDK destroy: %s", exc)

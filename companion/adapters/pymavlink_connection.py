@@ -1,0 +1,360 @@
+"""The pymavlink driver's message plumbing: the connection, its receive thread and the state.
+
+:class:`PymavlinkConnection` opens a pymavlink connection in MAVLink 2, sends the companion's
+HEARTBEAT and, from its receive thread, keeps what the vehicle sends (heartbeat, position,
+attitude, landed state, home, COMMAND_ACKs, STATUSTEXTs, PARAM_VALUEs, camera streams) for
+:class:`~companion.adapters.pymavlink_link.PymavlinkLink`'s commands; the wire protocol is in
+that module's docstring.
+"""
+
+from __future__ import annotations
+
+import contextlib
+import errno
+import logging
+import select
+import threading
+import time
+from collections import deque
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+from pymavlink import mavutil
+from pymavlink.dialects.v20 import ardupilotmega as mavlink2
+
+from companion.adapters.vehicle_link import (
+    HEARTBEAT_TIMEOUT_S,
+    AutopilotKind,
+    Clock,
+    LinkError,
+    LinkLost,
+    NoHeartbeat,
+    TelemetrySample,
+    VehicleInfo,
+    VehicleLink,
+)
+from companion.core.types import Telemetry
+
+log = logging.getLogger(__name__)
+
+MAV = mavlink2  # message ids, enums and encoders of MAVLink 2 (common + ardupilotmega)
+COMPANION_COMPID = 191  # MAV_COMP_ID_ONBOARD_COMPUTER
+_STATUSTEXT_CHUNK = 50  # characters in one STATUSTEXT
+_NOT_VEHICLES = {MAV.MAV_TYPE_GCS, MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_TYPE_CAMERA,
+                 MAV.MAV_TYPE_GIMBAL, MAV.MAV_TYPE_ADSB}
+
+
+@dataclass(frozen=True)
+class PymavlinkParams:
+    """Timing of the link; defaults follow MAVSDK's so autopilots see familiar behaviour."""
+
+    ack_timeout_s: float = 0.5  # MAVSDK: resend a command after 0.5 s without ACK
+    command_retries: int = 3  # MAVSDK: 3 resends
+    in_progress_timeout_s: float = 5.0  # an IN_PROGRESS ACK extends the wait to this
+    heartbeat_period_s: float = 1.0  # MAVLink heartbeat protocol: 1 Hz
+    heartbeat_timeout_s: float = HEARTBEAT_TIMEOUT_S
+    position_rate_hz: float = 50.0  # ours: 10 position samples per 5 Hz frame
+    attitude_rate_hz: float = 50.0  # ours
+    extended_state_rate_hz: float = 5.0  # PX4's default for EXTENDED_SYS_STATE
+    mode_confirm_s: float = 3.0  # MAVSDK gives the heartbeat 3 s to show a new mode
+    source_system: int = 1  # replaced by the vehicle's own sysid once it is heard
+    ardupilot_home_wait_s: float = 3.0  # ours: ArduPilot often has no home before arming
+
+    def __post_init__(self) -> None:
+        if self.ack_timeout_s <= 0 or self.command_retries < 0:
+            raise ValueError("ack_timeout_s must be > 0 and command_retries >= 0")
+        if min(self.position_rate_hz, self.attitude_rate_hz, self.extended_state_rate_hz) <= 0:
+            raise ValueError("stream rates must be > 0")
+
+
+@dataclass(frozen=True)
+class _Ack:
+    n: int
+    t_s: float
+    command: int
+    result: int
+    compid: int
+
+
+def connection_hint(connection: str) -> str:
+    """What to check when nothing answers on ``connection``."""
+    kind = connection.split(":", 1)[0]
+    if kind == "udpin":
+        return ("is the autopilot sending there? PX4 SITL sends its offboard API link to UDP "
+                "14540 (+ instance), simbridge too; check the port and that no other program "
+                "(QGroundControl, MAVProxy, another companion) already listens on it")
+    if kind == "udpout":
+        return "is an autopilot listening at that address and port?"
+    if kind in ("tcp", "tcpin"):
+        return ("is the autopilot serving TCP there? ArduPilot SITL serves 5760 "
+                "(simbridge --persona ardupilot too)")
+    return ("check the device, its baud rate (ArduPilot SERIALn_BAUD, PX4 MAV_n_RATE / "
+            "SER_TELn_BAUD) and that MAVLink 2 is enabled on that port")
+
+
+def _open(connection: str, source_system: int, timeout_s: float) -> Any:
+    """A pymavlink connection switched to MAVLink 2; TCP connects are retried until the deadline."""
+    deadline_s = time.monotonic() + timeout_s
+    device, baud = connection, 57600
+    if "," in connection and ":" not in connection.split(",", 1)[0]:
+        device, baud_text = connection.split(",", 1)
+        baud = int(baud_text)
+    while True:
+        try:
+            conn = mavutil.mavlink_connection(
+                device, baud=baud, source_system=source_system,
+                source_component=COMPANION_COMPID, retries=0, autoreconnect=False,
+            )
+            break
+        except (ConnectionRefusedError, TimeoutError) as exc:
+            if time.monotonic() >= deadline_s:
+                raise NoHeartbeat(connection, timeout_s, f"{exc.strerror or exc}; "
+                                  + connection_hint(connection)) from None
+            time.sleep(0.2)
+        except (OSError, ValueError) as exc:
+            raise LinkError(f"cannot open MAVLink connection {connection!r}: {exc}") from None
+    # mavutil picks MAVLink 1 unless an environment variable says otherwise; use 2 here only.
+    conn.mav = MAV.MAVLink(conn, srcSystem=source_system, srcComponent=COMPANION_COMPID)
+    conn.mav.robust_parsing = True
+    conn.WIRE_PROTOCOL_VERSION = "2.0"
+    conn.first_byte = False
+    return conn
+
+
+class PymavlinkConnection(VehicleLink):
+    """One vehicle over pymavlink: the connection, the receive thread and the newest state."""
+
+    def __init__(self, connection: str, params: PymavlinkParams | None = None,
+                 clock: Clock = time.monotonic,
+                 packet_sink: Callable[[bytes], None] | None = None) -> None:
+        self.connection = connection
+        self.params = params or PymavlinkParams()
+        self._clock = clock
+        self._packet_sink = packet_sink  # sees every packet sent and received (the .tlog)
+        self._conn: Any = None
+        self._send_lock = threading.Lock()
+        self._cond = threading.Condition()  # guards everything below; rx thread notifies
+        self._stop = threading.Event()
+        self._thread: threading.Thread | None = None
+        self._t0 = clock()
+        self._kind: AutopilotKind | None = None
+        self._sysid = 0
+        self._compid = 0
+        self._base_mode = 0
+        self._custom_mode = 0
+        self._system_status = 0
+        self._heartbeat_s: float | None = None
+        self._lost_reason: str | None = None
+        self._position: tuple[float, ...] | None = None
+        self._position_s = 0.0
+        self._yaw_rad: float | None = None
+        self._roll_pitch_rad = (0.0, 0.0)
+        self._landed_state: int | None = None
+        self._home = False
+        self._texts: deque[tuple[float, str]] = deque(maxlen=50)
+        self._acks: deque[_Ack] = deque(maxlen=100)
+        self._ack_n = 0
+        self._params_seen: dict[str, float] = {}
+        self._chunks: dict[tuple[int, int], dict[int, str]] = {}  # STATUSTEXT being assembled
+        self._streams: dict[int, list[str]] = {}  # camera compid -> uris
+        self._camera_compids: set[int] = set()
+
+    # -- connection and receive thread -------------------------------------------------------
+
+    def connect(self, timeout_s: float) -> VehicleInfo:
+        deadline = time.monotonic() + timeout_s
+        self._conn = _open(self.connection, self.params.source_system, timeout_s)
+        self._thread = threading.Thread(target=self._rx_loop, name="mavlink-rx", daemon=True)
+        self._thread.start()
+        with self._cond:
+            self._cond.wait_for(lambda: self._kind is not None,
+                                timeout=max(0.0, deadline - time.monotonic()))
+            kind, sysid, compid = self._kind, self._sysid, self._compid
+        if kind is None:
+            self.close()
+            raise NoHeartbeat(self.connection, timeout_s, connection_hint(self.connection))
+        self._conn.mav.srcSystem = sysid
+        log.info("connected to %s on %s (sysid %d, compid %d), mode %s", kind.value,
+                 self.connection, sysid, compid, self.flight_mode)
+        return VehicleInfo(kind, sysid, compid, self.connection, "pymavlink")
+
+    def close(self) -> None:
+        self._stop.set()
+        if self._thread is not None and self._thread is not threading.current_thread():
+            self._thread.join(timeout=2.0)
+        if self._conn is not None:
+            with contextlib.suppress(OSError):
+                self._conn.close()
+            self._conn = None
+
+    def _read(self) -> bytes:
+        conn = self._conn
+        if isinstance(conn, mavutil.mavtcp):
+            try:
+                data: bytes = conn.port.recv(65536)
+            except OSError as exc:
+                if exc.errno in (errno.EAGAIN, errno.EWOULDBLOCK):
+                    return b""
+                raise
+            if not data:
+                raise ConnectionResetError(errno.ECONNRESET, "closed by the vehicle")
+            return data
+        raw = conn.recv() if isinstance(conn, mavutil.mavudp) else conn.recv(4096)
+        return raw.encode("latin-1") if isinstance(raw, str) else bytes(raw)
+
+    def _rx_loop(self) -> None:
+        next_heartbeat = 0.0
+        while not self._stop.is_set():
+            now = time.monotonic()
+            if now >= next_heartbeat:
+                self._send_heartbeat()
+                next_heartbeat = now + self.params.heartbeat_period_s
+            try:
+                ready, _, _ = select.select([self._conn.fd], [], [], 0.05)
+                data = self._read() if ready else b""
+            except (OSError, ValueError) as exc:
+                with self._cond:
+                    self._lost_reason = f"connection failed ({exc})"
+                    self._cond.notify_all()
+                log.error("MAVLink connection %s failed: %s", self.connection, exc)
+                return
+            if data:
+                try:
+                    msgs = self._conn.mav.parse_buffer(data) or []
+                except Exception as exc:  # a parser error must not kill the link
+                    log.warning("unparseable MAVLink bytes dropped: %s", exc)
+                    continue
+                for msg in msgs:
+                    if self._packet_sink is not None and msg.get_type() != "BAD_DATA":
+                        self._packet_sink(msg.get_msgbuf())
+                    self._handle(msg)
+
+    def _handle(self, msg: Any) -> None:
+        kind = msg.get_type()
+        if kind == "BAD_DATA":
+            return
+        src_sys, src_comp, now = msg.get_srcSystem(), msg.get_srcComponent(), self._clock()
+        with self._cond:
+            if kind == "HEARTBEAT":
+                self._on_heartbeat(msg, src_sys, src_comp, now)
+            if self._kind is None or src_sys != self._sysid:
+                return
+            if kind == "VIDEO_STREAM_INFORMATION":
+                uris = self._streams.setdefault(src_comp, [])
+                if msg.uri and msg.uri not in uris:
+                    uris.append(msg.uri)
+                    log.info("camera %d advertises stream %s", src_comp, msg.uri)
+                self._cond.notify_all()
+            elif kind == "COMMAND_ACK":
+                if msg.target_system in (0, self._conn.mav.srcSystem):
+                    self._ack_n += 1
+                    self._acks.append(_Ack(self._ack_n, now, msg.command, msg.result, src_comp))
+                    self._cond.notify_all()
+            elif kind == "STATUSTEXT":
+                text = self._statustext(src_comp, msg)
+                if text is not None:
+                    self._texts.append((now, text))
+                    log.info("autopilot says: %s", text)
+            elif src_comp != self._compid:
+                return
+            elif kind == "LOCAL_POSITION_NED":
+                self._position = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
+                self._position_s = now
+                self._cond.notify_all()
+            elif kind == "ATTITUDE":
+                self._roll_pitch_rad = (float(msg.roll), float(msg.pitch))
+                self._yaw_rad = float(msg.yaw)
+            elif kind == "EXTENDED_SYS_STATE":
+                self._landed_state = int(msg.landed_state)
+            elif kind == "HOME_POSITION":
+                self._home = True
+            elif kind == "PARAM_VALUE":
+                self._params_seen[str(msg.param_id)] = float(msg.param_value)
+                self._cond.notify_all()
+
+    def _statustext(self, src_comp: int, msg: Any) -> str | None:
+        """The whole text, or None while a chunked one (MAVLink 2 ``id`` != 0) is incomplete:
+        chunks of 50 characters, the last one shorter."""
+        text, text_id = str(msg.text), int(getattr(msg, "id", 0))
+        if text_id == 0:
+            return text
+        key = (src_comp, text_id)
+        parts = self._chunks.setdefault(key, {})
+        parts[int(getattr(msg, "chunk_seq", 0))] = text
+        if len(text) >= _STATUSTEXT_CHUNK:
+            return None
+        del self._chunks[key]
+        return "".join(parts[k] for k in sorted(parts))
+
+    def _on_heartbeat(self, msg: Any, src_sys: int, src_comp: int, now: float) -> None:
+        if self._kind is None:
+            if msg.type in _NOT_VEHICLES or msg.autopilot not in (
+                MAV.MAV_AUTOPILOT_PX4, MAV.MAV_AUTOPILOT_ARDUPILOTMEGA
+            ):
+                return
+            self._kind = (AutopilotKind.PX4 if msg.autopilot == MAV.MAV_AUTOPILOT_PX4
+                          else AutopilotKind.ARDUPILOT)
+            self._sysid, self._compid = src_sys, src_comp
+        if src_sys != self._sysid:
+            return
+        if msg.type == MAV.MAV_TYPE_CAMERA:
+            self._camera_compids.add(src_comp)
+        if src_comp != self._compid:
+            return
+        self._base_mode, self._custom_mode = int(msg.base_mode), int(msg.custom_mode)
+        self._system_status, self._heartbeat_s = int(msg.system_status), now
+        self._cond.notify_all()
+
+    def _send(self, msg: Any) -> None:
+        conn = self._conn
+        if conn is None:
+            raise LinkLost(f"MAVLink connection {self.connection!r} is closed")
+        with self._send_lock:
+            try:
+                conn.mav.send(msg)
+            except OSError as exc:
+                log.debug("send failed: %s", exc)
+            else:
+                if self._packet_sink is not None:
+                    self._packet_sink(msg.get_msgbuf())
+
+    def _send_heartbeat(self) -> None:
+        self._send(self._conn.mav.heartbeat_encode(
+            MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_AUTOPILOT_INVALID, 0, 0,
+            MAV.MAV_STATE_ACTIVE))
+
+    # -- state ------------------------------------------------------------------------------
+
+    def telemetry(self) -> TelemetrySample | None:
+        with self._cond:
+            pos, yaw = self._position, self._yaw_rad
+            if pos is None or yaw is None:
+                return None
+            tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw,
+                            self.landed, *self._roll_pitch_rad)
+            return TelemetrySample(self._position_s, tel)
+
+    @property
+    def armed(self) -> bool:
+        return bool(self._base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    @property
+    def landed(self) -> bool:
+        if self._landed_state is not None:  # EXTENDED_SYS_STATE, when the vehicle sends it
+            return bool(self._landed_state == MAV.MAV_LANDED_STATE_ON_GROUND)
+        # no EXTENDED_SYS_STATE: ArduPilot's heartbeat says STANDBY on the ground
+        return bool(self._system_status == MAV.MAV_STATE_STANDBY)
+
+    def ensure_alive(self) -> None:
+        with self._cond:
+            reason, last = self._lost_reason, self._heartbeat_s
+        if reason is not None:
+            raise LinkLost(f"MAVLink link {self.connection!r} lost: {reason}")
+        if last is not None and self._clock() - last > self.params.heartbeat_timeout_s:
+            raise LinkLost(f"no heartbeat from the vehicle on {self.connection!r} for "
+                           f"{self._clock() - last:.1f} s")
+
+    def recent_statustexts(self, since_s: float | None = None) -> list[str]:
+        with self._cond:
+            return [text for t, text in self._texts if since_s is None or t >= since_s]

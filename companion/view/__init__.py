@@ -1,0 +1,1 @@
+"""Drawing for people: the IPS overlay on a camera frame."""

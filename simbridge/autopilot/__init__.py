@@ -1,0 +1,1 @@
+"""The simulated autopilot: modes, arming, take-off, landing, failsafes, and what it reports."""

@@ -1,0 +1,1 @@
+"""The ``simbridge`` command line: ``serve`` (default), ``fly``, ``camera --follow``."""

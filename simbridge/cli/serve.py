@@ -1,0 +1,250 @@
+"""``simbridge serve``: the simulated vehicle in real time, as a PX4 or ArduPilot autopilot.
+
+PX4 persona (default): sends to the offboard-API port 127.0.0.1:14540 (MAVSDK's and the
+companion's ``udpin://0.0.0.0:14540``) and to a ground station on 127.0.0.1:14550 (QGC, MAVProxy
+``--master udpin:0.0.0.0:14550``). ArduPilot persona: serves tcp 127.0.0.1:5760 like ArduPilot
+SITL's SERIAL0. The camera is an MJPEG stream at ``http://127.0.0.1:PORT/stream.mjpg``,
+advertised by a MAVLink camera component (compid 100). Ctrl-C or SIGTERM stops it cleanly.
+
+Wiring: :func:`add_serve_arguments` fills a parser, :func:`run_serve` runs it and returns the
+exit code (0 after a clean stop, 2 for a configuration error such as a taken port).
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import signal
+import sys
+import threading
+import time
+from collections.abc import Iterator
+from contextlib import ExitStack, contextmanager
+from types import FrameType
+
+from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.modes import FlightMode
+from simbridge.autopilot.rules import AutopilotError, AutopilotRules
+from simbridge.mavlink.ardupilot import ArduPilotPersona
+from simbridge.mavlink.camera_component import CameraComponent
+from simbridge.mavlink.common import Persona
+from simbridge.mavlink.geo import Home, parse_home
+from simbridge.mavlink.link import LinkError, MavlinkLink
+from simbridge.mavlink.px4 import Px4Persona
+from simbridge.mavlink.server import MavlinkServer
+from simbridge.realtime.loop import RealtimeLoop
+from simbridge.realtime.video import MjpegServer, VideoError
+from simbridge.sensors.camera import Camera, CameraError, CameraParams
+from simbridge.vehicle.controller import CONTROLLER_PRESETS, ControllerError
+from simbridge.world.floor import FloorError, FloorMap, FloorParams
+from simbridge.world.track import TrackError, random_track, resolve_track
+
+log = logging.getLogger(__name__)
+
+DEFAULT_VIDEO_PORT = 8090  # ours: clear of RTSP's 8554, QGC's UDP 5600 and the usual 8080
+PX4_OFFBOARD_CONN = "udpout:127.0.0.1:14540"  # PX4 SITL instance 0, offboard API link
+PX4_GCS_CONN = "udpout:127.0.0.1:14550"  # PX4 SITL GCS link
+ARDUPILOT_PORT = 5760  # ArduPilot SITL SERIAL0
+
+
+def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
+    """The options of ``simbridge serve`` (help texts leave defaults to the formatter)."""
+    g = parser.add_argument_group("MAVLink")
+    g.add_argument("--persona", choices=("px4", "ardupilot"), default="px4",
+                   help="which autopilot to impersonate")
+    # "%(default).0s" prints nothing: it stops the defaults formatter adding "(default: None)".
+    g.add_argument("--mavlink", metavar="CONN", action="append", default=None,
+                   help="a pymavlink connection with offboard-API stream rates; repeatable "
+                   f"(default: px4 {PX4_OFFBOARD_CONN}, ardupilot tcpin:BIND:{ARDUPILOT_PORT})"
+                   "%(default).0s")
+    g.add_argument("--gcs", metavar="CONN", action="append", default=None,
+                   help="a ground-station connection (PX4 'normal' stream rates); repeatable "
+                   f"(default: px4 {PX4_GCS_CONN}, ardupilot none)%(default).0s")
+    g.add_argument("--no-gcs", action="store_true", help="no default ground-station link")
+    g.add_argument("--bind", metavar="HOST", default="127.0.0.1",
+                   help="local address of listening sockets, udpout sources and the video server")
+    g.add_argument("--sysid", type=int, default=1, help="MAVLink system id of the vehicle")
+    g.add_argument("--home", metavar="LAT,LON,ALT", type=_home,
+                   default="47.397742,8.545594,488.0",
+                   help="where local (0, 0, 0) is, degrees and metres AMSL (PX4 SITL's home)")
+    g.add_argument("--stream-rate", metavar="HZ", type=float, default=0.0,
+                   help="ardupilot: initial rate of every telemetry stream (ArduCopter's SRx_* "
+                   "default is 0: nothing but HEARTBEAT until a client asks)")
+
+    g = parser.add_argument_group("vehicle")
+    g.add_argument("--controller", choices=CONTROLLER_PRESETS, default="simulink",
+                   help="position controller: the competition's Minidrone gains, or PX4's")
+    g.add_argument("--physics-rate", metavar="HZ", type=int, default=200,
+                   help="physics and control steps per second (a multiple of 200)")
+    g.add_argument("--takeoff-alt", metavar="M", type=float, default=1.1,
+                   help="take-off altitude above the floor (PX4 MIS_TAKEOFF_ALT; the mission's "
+                   "z_H of the authors' model)")
+    g.add_argument("--offboard-loss-timeout", metavar="S", type=float, default=1.0,
+                   help="px4: setpoint silence before the failsafe (COM_OF_LOSS_T)")
+    g.add_argument("--offboard-loss-action", choices=("hold", "land"), default="hold",
+                   help="px4: failsafe on setpoint loss (COM_OBL_RC_ACT 0 hold / 4 land)")
+    g.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+
+    g = parser.add_argument_group("world and camera")
+    g.add_argument("--track", default="mathworks_default",
+                   help="a built-in track name or a track CSV file")
+    g.add_argument("--random-track", metavar="SEED", type=int, default=None,
+                   help="fly a random track from this seed instead of --track%(default).0s")
+    g.add_argument("--camera-rate", metavar="HZ", type=float, default=5.0,
+                   help="frames per second (the physics rate must be a multiple of it)")
+    g.add_argument("--camera-size", metavar="WxH", default="160x120",
+                   help="frame size in pixels")
+    add_video_arguments(g)
+    g.add_argument("--no-video", action="store_true",
+                   help="no camera, no video server, no camera component")
+    parser.add_argument("--duration", metavar="S", type=float, default=None,
+                        help="stop after this many seconds (default: run until Ctrl-C)"
+                        "%(default).0s")
+
+
+def add_video_arguments(group: argparse._ArgumentGroup) -> None:
+    """--video-port and --video-host, shared with ``simbridge camera``."""
+    group.add_argument("--video-port", metavar="PORT", type=int, default=DEFAULT_VIDEO_PORT,
+                       help="HTTP port of the MJPEG stream (0: any free port)")
+    group.add_argument("--video-host", metavar="HOST", default=None,
+                       help="host the advertised stream URL names (default: --bind; with a "
+                       "wildcard --bind such as 0.0.0.0, give this machine's address so that "
+                       "clients on other machines can open the stream)")
+
+
+def open_video(args: argparse.Namespace) -> MjpegServer:
+    """The MJPEG server of --bind/--video-port, its URL naming --video-host."""
+    video = MjpegServer(args.bind, args.video_port, public_host=args.video_host)
+    if args.video_host is None and args.bind in ("", "0.0.0.0", "::"):
+        log.warning("video served on all interfaces but advertised as %s; clients on other "
+                    "machines need --video-host THIS_MACHINES_ADDRESS", video.stream_url)
+    return video
+
+
+def _home(text: str) -> Home:
+    try:
+        return parse_home(text)
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from exc
+
+
+def parse_camera_size(text: str) -> tuple[int, int]:
+    """``WxH`` (e.g. 160x120) as (width, height) pixels; argparse errors otherwise."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError as exc:
+        raise CameraError(f"--camera-size {text!r} must be WIDTHxHEIGHT, e.g. 160x120") from exc
+    return w, h
+
+
+def _rules(args: argparse.Namespace) -> AutopilotRules:
+    overrides: dict[str, object] = {"takeoff_altitude_m": args.takeoff_alt}
+    if args.persona == "ardupilot":
+        return AutopilotRules.ardupilot(**overrides)
+    overrides["offboard_loss_timeout_s"] = args.offboard_loss_timeout
+    overrides["offboard_loss_action"] = (
+        FlightMode.LAND if args.offboard_loss_action == "land" else FlightMode.HOLD
+    )
+    return AutopilotRules.px4(**overrides)
+
+
+def _connections(args: argparse.Namespace) -> list[tuple[str, str]]:
+    """(connection string, stream profile) of every link."""
+    if args.mavlink:
+        onboard = list(args.mavlink)
+    elif args.persona == "px4":
+        onboard = [PX4_OFFBOARD_CONN]
+    else:
+        onboard = [f"tcpin:{args.bind}:{ARDUPILOT_PORT}"]
+    if args.gcs:
+        gcs = list(args.gcs)
+    elif args.persona == "px4" and not args.no_gcs:
+        gcs = [PX4_GCS_CONN]
+    else:
+        gcs = []
+    return [(c, "onboard") for c in onboard] + [(c, "gcs") for c in gcs]
+
+
+@contextmanager
+def stop_on_signals(stop: threading.Event) -> Iterator[None]:
+    """SIGINT and SIGTERM set ``stop`` (main thread only); previous handlers restored after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        log.info("%s: stopping", signal.Signals(signum).name)
+        stop.set()
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
+
+
+_CONFIG_ERRORS = (TrackError, FloorError, CameraError, ControllerError, AutopilotError, LinkError,
+                  VideoError, ValueError)
+
+
+def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
+    """Run the vehicle until stopped; 0 on a clean stop, 2 on a configuration error."""
+    stop = stop if stop is not None else threading.Event()
+    with ExitStack() as stack:
+        try:
+            loop = _build(args, stack)
+        except _CONFIG_ERRORS as exc:
+            log.error("simbridge serve: %s", exc)
+            return 2
+        with stop_on_signals(stop):
+            stats = loop.run(stop, args.duration)
+        log.info("stopped after %.1f s: %d steps, %d frames, %d messages served",
+                 stats.wall_s, stats.steps, stats.frames, stats.messages)
+    return 0
+
+
+def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
+    track = random_track(args.random_track) if args.random_track is not None \
+        else resolve_track(args.track)
+    ap = Autopilot(_rules(args), args.controller, physics_rate_hz=args.physics_rate,
+                   seed=args.seed)
+    camera: Camera | None = None
+    video: MjpegServer | None = None
+    component: CameraComponent | None = None
+    if not args.no_video:
+        w, h = parse_camera_size(args.camera_size)
+        cam_params = CameraParams(width_px=w, height_px=h, rate_hz=args.camera_rate,
+                                  seed=args.seed)
+        camera = Camera(cam_params, FloorMap(track, FloorParams(seed=args.seed)))
+        ap.steps_per_period(cam_params.period_s)  # fail early on a rate that does not divide
+        video = open_video(args)
+        stack.callback(video.close)
+        video.start()
+        component = CameraComponent(cam_params, video.stream_url, args.sysid)
+    persona: Persona
+    if args.persona == "ardupilot":
+        persona = ArduPilotPersona(ap, args.home, args.sysid, time.time(), args.stream_rate)
+    else:
+        persona = Px4Persona(ap, args.home, args.sysid, time.time())
+    links = []
+    for conn, profile in _connections(args):
+        link = MavlinkLink(conn, args.sysid, args.bind, profile)
+        stack.callback(link.close)
+        links.append(link)
+    server = MavlinkServer(persona, links, component)
+    log.info("simbridge %s vehicle on track %r; MAVLink on %s%s", persona.name, track.name,
+             ", ".join(link.name for link in links),
+             f"; camera at {video.stream_url}" if video is not None else "")
+    return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None)
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m simbridge.cli.serve``: the same as ``simbridge serve`` (tests, debugging)."""
+    from simbridge.cli.main import main as simbridge_main
+
+    return simbridge_main(["serve", *(sys.argv[1:] if argv is None else argv)])
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

@@ -1,0 +1,85 @@
+"""The companion core as a lockstep :class:`simbridge.lockstep.runner.Pilot`.
+
+This adapter is the one place where simbridge meets the companion: it turns the simulator's
+telemetry into the companion's and the companion's decisions into the simulator's commands.
+The companion never imports simbridge.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from companion.core.ips import IpsResult
+from companion.core.params import PilotParams
+from companion.core.pilot import Pilot
+from companion.core.types import Decision, MissionState, Telemetry
+from simbridge.autopilot.modes import LandedState
+from simbridge.autopilot.telemetry import VehicleTelemetry
+from simbridge.lockstep.runner import PilotOutput
+
+
+def companion_telemetry(tel: VehicleTelemetry) -> Telemetry:
+    """The companion's view of the simulated vehicle, as its MAVLink link would give it."""
+    return Telemetry(
+        position_ned_m=tel.position_ned_m,
+        velocity_ned_m_s=tel.velocity_ned_m_s,
+        yaw_rad=tel.yaw_rad,
+        landed=tel.landed_state is LandedState.ON_GROUND,
+        roll_rad=tel.roll_rad,
+        pitch_rad=tel.pitch_rad,
+    )
+
+
+class CorePilot(Protocol):
+    """The companion core's calls: :class:`companion.core.pilot.Pilot`, or a wrapper of it
+    (e.g. :class:`companion.flightlog.RecordingPilot`)."""
+
+    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult: ...
+
+    def step(self, t_s: float, telemetry: Telemetry) -> Decision: ...
+
+
+class CompanionPilot:
+    """Wraps :class:`companion.core.pilot.Pilot`; optional hooks see every frame and decision.
+
+    ``core`` replaces the Pilot built from ``params`` (it must have been built from them).
+    """
+
+    def __init__(
+        self,
+        params: PilotParams,
+        width_px: int,
+        height_px: int,
+        on_decision: Callable[[Decision], None] | None = None,
+        on_ips: Callable[[float, NDArray[np.uint8], IpsResult], None] | None = None,
+        core: CorePilot | None = None,
+    ) -> None:
+        self.core: CorePilot = core if core is not None else Pilot(params, width_px, height_px)
+        self._on_decision = on_decision
+        self._on_ips = on_ips
+
+    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> None:
+        result = self.core.on_frame(t_s, frame_rgb)
+        if self._on_ips:
+            self._on_ips(t_s, frame_rgb, result)
+
+    def step(self, t_s: float, telemetry: VehicleTelemetry) -> PilotOutput:
+        d = self.core.step(t_s, companion_telemetry(telemetry))
+        if self._on_decision:
+            self._on_decision(d)
+        sp = d.setpoint
+        off_marker = d.state is MissionState.SAFE_LANDING or (
+            d.state is MissionState.LANDED and d.reason is not None
+        )
+        return PilotOutput(
+            position_ned_m=(sp.north_m, sp.east_m, sp.down_m),
+            yaw_rad=sp.yaw_rad,
+            land=d.land,
+            state=d.state.name,
+            following=d.state is MissionState.FOLLOWING,
+            failure=d.reason if off_marker else None,
+        )

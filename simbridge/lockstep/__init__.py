@@ -1,0 +1,1 @@
+"""Lockstep flight on simulated time: the runner, the competition's metrics, plots."""

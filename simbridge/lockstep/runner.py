@@ -1,0 +1,167 @@
+"""Lockstep flight: vehicle, autopilot, camera and a pilot in one process on simulated time.
+
+The simulator calls the pilot directly (the :class:`Pilot` protocol: frames and telemetry in,
+:class:`PilotOutput` out), so a 30 s mission runs in a fraction of a second and one seed always
+gives the same numbers. Every rate is a whole number of physics steps, or it is an error.
+The sequencing is the one a companion flies over MAVLink: arm and take off, stream setpoints,
+switch to offboard once the pilot has left its take-off state, land when the pilot says so.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import logging
+import math
+import time
+from collections import deque
+from dataclasses import dataclass, field
+from typing import Protocol
+
+import numpy as np
+from numpy.typing import NDArray
+
+from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.modes import FlightMode, LandedState
+from simbridge.autopilot.rules import AutopilotError, AutopilotRules
+from simbridge.autopilot.telemetry import VehicleTelemetry
+from simbridge.lockstep.metrics import FlightRecord
+from simbridge.sensors.camera import Camera, CameraParams
+from simbridge.world.floor import FloorMap, FloorParams
+from simbridge.world.track import Track
+
+log = logging.getLogger(__name__)
+
+
+@dataclass(frozen=True)
+class PilotOutput:
+    """What a pilot answers every planner period."""
+
+    position_ned_m: tuple[float, float, float]
+    yaw_rad: float
+    land: bool
+    state: str  # the pilot's own name for its state (for time-in-state)
+    following: bool  # path error is sampled while this is true
+    failure: str | None = None  # set when the pilot lands off the marker or gives up
+
+
+class Pilot(Protocol):
+    """The small interface the simulator flies: the companion core fits it through an adapter."""
+
+    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> None: ...
+
+    def step(self, t_s: float, telemetry: VehicleTelemetry) -> PilotOutput: ...
+
+
+@dataclass(frozen=True)
+class LockstepParams:
+    """One simulated flight's set-up."""
+
+    controller: str = "simulink"  # controller preset: the competition's or PX4's
+    planner_period_s: float = 5e-3  # T_PP, paper Table I
+    camera: CameraParams = field(default_factory=CameraParams)
+    floor: FloorParams = field(default_factory=FloorParams)
+    takeoff_altitude_m: float = 1.1  # z_H of the authors' model (camera 1 m above the floor)
+    max_time_s: float = 180.0  # give up after this much simulated time
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.max_time_s <= 0:
+            raise ValueError("max_time_s must be > 0")
+
+
+def _steps(ap: Autopilot, period_s: float, what: str) -> int:
+    try:
+        return ap.steps_per_period(period_s)
+    except AutopilotError as exc:
+        raise AutopilotError(f"{what}: {exc}") from None
+
+
+def fly(track: Track, pilot: Pilot, params: LockstepParams = LockstepParams()) -> FlightRecord:
+    """Fly one mission to touch-down (or the time limit) and return what happened."""
+    wall0 = time.perf_counter()
+    rules = AutopilotRules.px4()
+    ap = Autopilot(rules=rules, controller=params.controller, seed=params.seed)
+    dt = ap.dt_s
+    pp_steps = _steps(ap, params.planner_period_s, "planner")
+    cam_steps = _steps(ap, params.camera.period_s, "camera")
+    latency_steps = round(params.camera.latency_s / dt) if params.camera.latency_s else 0
+    camera_params = dataclasses.replace(params.camera, seed=params.seed)
+    camera = Camera(camera_params, FloorMap(track, params.floor))
+    pending: deque[tuple[int, float, NDArray[np.uint8]]] = deque()
+
+    t_log: list[float] = []
+    pos_log: list[tuple[float, float, float]] = []
+    vel_log: list[tuple[float, float, float]] = []
+    sp_log: list[tuple[float, float, float]] = []
+    state_log: list[str] = []
+    follow_log: list[bool] = []
+
+    ap.arm(0.0)
+    ap.takeoff(0.0, params.takeoff_altitude_m)
+    was_airborne = False
+    touchdown_s: float | None = None
+    touchdown_ne: tuple[float, float] | None = None
+    land_sent = False
+    frames = 0
+    pilot_failure: str | None = None
+    max_steps = math.ceil(params.max_time_s / dt)
+    k = 0
+    for k in range(max_steps + 1):
+        t = k * dt
+        tel = ap.telemetry()  # what the autopilot reports: the pilot flies on this
+        truth = ap.ground_truth()  # what is: the camera and the metrics see this
+        if k % cam_steps == 0:
+            frame = camera.render(truth.position_ned_m, np.asarray(truth.rotation_body_to_ned))
+            pending.append((k + latency_steps, t, frame))
+        while pending and pending[0][0] <= k:
+            _, captured, frame = pending.popleft()
+            pilot.on_frame(captured, frame)
+            frames += 1
+        if k % pp_steps == 0:
+            out = pilot.step(t, tel)
+            pilot_failure = out.failure or pilot_failure
+            n, e, d = out.position_ned_m
+            if out.land:
+                if not land_sent:
+                    ap.land(t)
+                    land_sent = True
+            else:
+                ap.set_position_target(t, n, e, d, out.yaw_rad)
+                if (
+                    ap.mode is not FlightMode.OFFBOARD
+                    and out.state != "TAKEOFF"
+                    and ap.landed_state is LandedState.IN_AIR
+                ):
+                    ap.set_mode(t, FlightMode.OFFBOARD)
+            t_log.append(t)
+            pos_log.append(truth.position_ned_m)
+            vel_log.append(truth.velocity_ned_m_s)
+            sp_log.append((n, e, d))
+            state_log.append(out.state)
+            follow_log.append(out.following)
+        if tel.landed_state is LandedState.IN_AIR:
+            was_airborne = True
+        elif was_airborne and tel.landed_state is LandedState.ON_GROUND and touchdown_s is None:
+            touchdown_s = t
+            touchdown_ne = (truth.position_ned_m[0], truth.position_ned_m[1])
+        if touchdown_s is not None and not ap.armed:
+            break
+        ap.step(t)
+    return FlightRecord(
+        track=track,
+        t_s=np.array(t_log),
+        position_ned_m=np.array(pos_log),
+        velocity_ned_m_s=np.array(vel_log),
+        setpoint_ned_m=np.array(sp_log),
+        state=tuple(state_log),
+        following=np.array(follow_log, dtype=bool),
+        takeoff_s=0.0,
+        touchdown_s=touchdown_s,
+        touchdown_ne_m=touchdown_ne,
+        failsafe=ap.failsafe_reason,
+        pilot_failure=pilot_failure,
+        timed_out=touchdown_s is None,
+        sim_time_s=k * dt,
+        wall_time_s=time.perf_counter() - wall0,
+        frames=frames,
+    )

@@ -1,0 +1,1 @@
+"""The simulator on the wall clock: the paced loop and the camera served as MJPEG."""

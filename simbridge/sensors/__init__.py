@@ -1,0 +1,1 @@
+"""The simulated sensors: the body-fixed downward camera."""

@@ -1,0 +1,1 @@
+"""The simulated vehicle: the quadrotor rigid body and its position controllers."""
