@@ -8,6 +8,8 @@ lockstep simulation and replay exact.
 
 from __future__ import annotations
 
+from typing import Protocol
+
 import numpy as np
 from numpy.typing import NDArray
 
@@ -19,6 +21,18 @@ from companion.core.tracking import PathTracker
 from companion.core.types import Decision, MissionState, Setpoint, Telemetry
 
 _MARKER_SEARCH_STATES = (*VISION_STATES, MissionState.LANDING)
+
+
+class CorePilot(Protocol):
+    """The companion core's calls, as its drivers (the runtime, the recorder, replay, the
+    lockstep harness) make them: :class:`Pilot`, or a wrapper of it."""
+
+    @property
+    def state(self) -> MissionState: ...
+
+    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult: ...
+
+    def step(self, t_s: float, telemetry: Telemetry) -> Decision: ...
 
 
 class Pilot:
