@@ -59,8 +59,13 @@ class MissionStateMachine:
         telemetry: Telemetry,
         vision: VisionFlags | None,
         last_frame_s: float | None,
+        fault: str | None = None,
     ) -> MissionState:
-        """Advance with the newest telemetry and, when a new frame came in, its flags."""
+        """Advance with the newest telemetry and, when a new frame came in, its flags.
+
+        ``fault`` says why the safety envelope refused this step's telemetry or setpoint: the
+        mission holds (from take-off too) and lands after ``lost_hold_s`` unless it clears.
+        """
         m = self._mission
         s = self.state
         if s in (MissionState.LANDING, MissionState.SAFE_LANDING):
@@ -71,7 +76,10 @@ class MissionStateMachine:
             return s
         hovering = m.hover_band_m[0] <= telemetry.height_m <= m.hover_band_m[1]
         frames_stale = last_frame_s is None or t_s - last_frame_s > m.frame_timeout_s
-        if frames_stale and (s in VISION_STATES or (s is MissionState.TAKEOFF and hovering)):
+        if fault is not None:
+            if s is not MissionState.HOLDING:
+                self._enter(t_s, MissionState.HOLDING, fault)
+        elif frames_stale and (s in VISION_STATES or (s is MissionState.TAKEOFF and hovering)):
             if s is not MissionState.HOLDING:
                 self._enter(t_s, MissionState.HOLDING, "camera frames stopped")
         elif vision is not None:
@@ -85,6 +93,12 @@ class MissionStateMachine:
         elif lost is not None and t_s - self.entered_s >= m.recovered_s:
             self._lost_since_s = None
         return self.state
+
+    def abort(self, t_s: float, reason: str) -> None:
+        """Land now, whatever the state (unless already landing), saying why."""
+        if self.state not in (MissionState.LANDING, MissionState.SAFE_LANDING,
+                              MissionState.LANDED):
+            self._enter(t_s, MissionState.SAFE_LANDING, reason)
 
     def _on_vision(self, t_s: float, v: VisionFlags, hovering: bool, tel: Telemetry) -> None:
         s = self.state

@@ -132,6 +132,24 @@ class TrackingParams:
         _check(0 <= self.marker_integral_max_m <= 0.5, "marker_integral_max_m must be in 0..0.5")
 
 
+@dataclass(frozen=True)
+class SafetyParams:
+    """The safety envelope (companion/core/envelope.py): the fence and the telemetry gate (ours)."""
+
+    fence_radius_m: float = 10.0  # setpoints within this of the take-off point (arena: 4 x 4 m)
+    fence_height_m: float = 3.0  # ... and at most this far above it (the mission flies 1.1 m)
+    max_speed_m_s: float = 10.0  # faster telemetry is refused (PX4's MPC_XY_VEL_MAX is 12 m/s)
+    jump_margin_m: float = 0.5  # a position step beyond max_speed x dt plus this is refused
+    max_position_m: float = 1e4  # a position farther than this from the local origin is refused
+
+    def __post_init__(self) -> None:
+        _check(0 < self.fence_radius_m <= 1e3, "fence_radius_m must be in (0, 1000]")
+        _check(0 < self.fence_height_m <= 100, "fence_height_m must be in (0, 100]")
+        _check(0 < self.max_speed_m_s <= 100, "max_speed_m_s must be in (0, 100]")
+        _check(0 <= self.jump_margin_m <= 100, "jump_margin_m must be in 0..100")
+        _check(0 < self.max_position_m <= 1e6, "max_position_m must be in (0, 1e6]")
+
+
 ALGORITHMS = ("paper", "redline")
 
 
@@ -145,9 +163,13 @@ class PilotParams:
     mission: MissionParams = field(default_factory=MissionParams)
     tracking: TrackingParams = field(default_factory=TrackingParams)
     camera: CameraGeometry = field(default_factory=CameraGeometry)
+    safety: SafetyParams = field(default_factory=SafetyParams)
 
     def __post_init__(self) -> None:
         _check(self.algorithm in ALGORITHMS, f"algorithm {self.algorithm!r}: one of {ALGORITHMS}")
+        _check(self.planner.height_m < self.safety.fence_height_m,
+               f"planner.height_m {self.planner.height_m} must be below the fence's "
+               f"safety.fence_height_m {self.safety.fence_height_m}")
 
 
 # The paper's alpha (Table I / Fig. 8, "m/px") and this simulator's metres of lead per pixel are

@@ -4,6 +4,10 @@ A :class:`Pilot` is pure: it reads no clock and does no I/O. Feed it frames with
 :meth:`Pilot.on_frame` and telemetry with :meth:`Pilot.step`; each step returns a
 :class:`Decision`. The same inputs always give the same decisions, which is what makes
 lockstep simulation and replay exact.
+
+Every step passes the safety envelope (:mod:`companion.core.envelope`): refused telemetry is
+not acted on (the pilot holds on the last admitted sample), and every setpoint is kept inside
+the fence around the take-off point; either fault holds, then lands after ``lost_hold_s``.
 """
 
 from __future__ import annotations
@@ -13,6 +17,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
+from companion.core.envelope import SafetyEnvelope
 from companion.core.ips import ImageProcessor, IpsResult
 from companion.core.mission import VISION_STATES, MissionStateMachine, VisionFlags
 from companion.core.params import PilotParams
@@ -57,6 +62,7 @@ class Pilot:
         self._yaw_rad: float | None = None  # heading held for the whole flight
         self._marker_ne: tuple[float, float] | None = None  # tracker: the marker on the floor
         self._approach = FloorTargetApproach(params.tracking)
+        self.envelope = SafetyEnvelope(params.safety)
 
     @property
     def state(self) -> MissionState:
@@ -88,31 +94,59 @@ class Pilot:
 
     def step(self, t_s: float, telemetry: Telemetry) -> Decision:
         """One planner period: update the state machine and plan the setpoint."""
+        refusal = self.envelope.admit(t_s, telemetry)
+        if refusal is None:
+            self._telemetry = telemetry
+        elif self._telemetry is None:
+            return self._refused_from_the_start(t_s, refusal)
+        else:
+            telemetry = self._telemetry  # hold on the last sample the envelope admitted
         if self._yaw_rad is None:
             self._yaw_rad = telemetry.yaw_rad
-        self._telemetry = telemetry
-        if self.tracker:
+        if self.tracker and refusal is None:
             self.tracker.remember(telemetry)
         vision = None
-        if self._unseen and self._latest is not None:
+        if self._unseen and self._latest is not None and refusal is None:
             r = self._latest
             error = r.marker_error_px
             if self.tracker and self._marker_ne is not None:  # centred over it, tilt or not
                 error = self.tracker.level_error_px(telemetry, *self._marker_ne)
             vision = VisionFlags(r.flag_vtp, r.flag_marker, error)
             self._unseen = False
-        before = self.state
-        state = self.mission.update(t_s, telemetry, vision, self._latest_s)
-        if self._anchor is None or state is not before:
-            self._anchor = self._hold_here(telemetry)
-            self._approach.reset()
+        state = self._update(t_s, telemetry, vision, refusal)
+        planned = self._plan(t_s, state, telemetry)
+        setpoint = self.envelope.clamp(planned)
+        if setpoint is not planned:  # outside the fence: never sent; hold instead
+            fence = (f"setpoint ({planned.north_m:.2f}, {planned.east_m:.2f}, "
+                     f"{planned.down_m:.2f}) m outside the fence")
+            state = self._update(t_s, telemetry, None, fence)
+            setpoint = self.envelope.clamp(self._plan(t_s, state, telemetry))
         return Decision(
             t_s=t_s,
             state=state,
-            setpoint=self._plan(t_s, state, telemetry),
+            setpoint=setpoint,
             land=state in (MissionState.LANDING, MissionState.SAFE_LANDING, MissionState.LANDED),
             reason=self.mission.reason,
         )
+
+    def _update(
+        self, t_s: float, telemetry: Telemetry, vision: VisionFlags | None, fault: str | None
+    ) -> MissionState:
+        before = self.state
+        state = self.mission.update(t_s, telemetry, vision, self._latest_s, fault)
+        if self._anchor is None or state is not before:
+            self._anchor = self.envelope.clamp(self._hold_here(telemetry))
+            self._approach.reset()
+        return state
+
+    def _refused_from_the_start(self, t_s: float, refusal: str) -> Decision:
+        """No telemetry was ever admitted: there is no position to hold, so land where it is.
+
+        A landing decision's setpoint is not flown (the autopilot lands where the vehicle is);
+        this one holds zeros because nothing finite is known to put in it.
+        """
+        self.mission.abort(t_s, f"{refusal} from the start; landing")
+        return Decision(t_s, self.state, Setpoint(0.0, 0.0, 0.0, 0.0), True, self.mission.reason)
 
     def _hold_here(self, telemetry: Telemetry) -> Setpoint:
         north, east, _ = telemetry.position_ned_m

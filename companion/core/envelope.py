@@ -1,0 +1,91 @@
+"""The safety envelope: which telemetry the core may act on, and where a setpoint may point.
+
+Every planner step passes through it twice:
+
+* :meth:`SafetyEnvelope.admit` checks the telemetry. It refuses values that are not finite,
+  positions farther than ``max_position_m`` from the local origin, speeds above
+  ``max_speed_m_s``, and position steps that no vehicle could make: more than
+  ``max_speed_m_s`` x the time since the last admitted sample, plus ``jump_margin_m`` for the
+  estimator's noise. The first admitted position is the take-off point, the fence's centre.
+* :meth:`SafetyEnvelope.clamp` keeps a setpoint inside the fence: a horizontal circle of
+  ``fence_radius_m`` around the take-off point, from the floor up to ``fence_height_m`` above
+  it. A setpoint that had to be moved is a fault: the pilot holds, then lands
+  (:class:`companion.core.pilot.Pilot`).
+
+The envelope is pure, like the rest of the core, so a replayed flight refuses the same samples.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+from companion.core.params import SafetyParams
+from companion.core.types import Setpoint, Telemetry
+
+
+@dataclass(frozen=True)
+class _Admitted:
+    t_s: float
+    north_m: float
+    east_m: float
+    down_m: float
+
+
+class SafetyEnvelope:
+    """The fence around the take-off point, and the gate telemetry passes to reach the core."""
+
+    def __init__(self, params: SafetyParams) -> None:
+        self.params = params
+        self.origin_ned_m: tuple[float, float, float] | None = None  # the first admitted position
+        self._last: _Admitted | None = None
+        self.refused = 0  # telemetry samples refused so far
+
+    def admit(self, t_s: float, telemetry: Telemetry) -> str | None:
+        """None if the core may act on ``telemetry``; otherwise why it may not."""
+        reason = self._refusal(t_s, telemetry)
+        if reason is not None:
+            self.refused += 1
+            return reason
+        north, east, down = telemetry.position_ned_m
+        if self.origin_ned_m is None:
+            self.origin_ned_m = (north, east, down)
+        self._last = _Admitted(t_s, north, east, down)
+        return None
+
+    def clamp(self, setpoint: Setpoint) -> Setpoint:
+        """``setpoint`` moved to the nearest point inside the fence (itself when inside)."""
+        if self.origin_ned_m is None:
+            raise ValueError("no telemetry admitted yet: the fence has no centre")
+        p = self.params
+        north0, east0, down0 = self.origin_ned_m
+        dn, de = setpoint.north_m - north0, setpoint.east_m - east0
+        distance = math.hypot(dn, de)
+        north, east = setpoint.north_m, setpoint.east_m
+        if distance > p.fence_radius_m:
+            scale = p.fence_radius_m / distance
+            north, east = north0 + dn * scale, east0 + de * scale
+        down = min(max(setpoint.down_m, down0 - p.fence_height_m), down0)
+        if (north, east, down) == (setpoint.north_m, setpoint.east_m, setpoint.down_m):
+            return setpoint
+        return Setpoint(north, east, down, setpoint.yaw_rad)
+
+    def _refusal(self, t_s: float, tel: Telemetry) -> str | None:
+        p = self.params
+        values = (*tel.position_ned_m, *tel.velocity_ned_m_s, tel.yaw_rad, tel.roll_rad,
+                  tel.pitch_rad)
+        if not all(math.isfinite(v) for v in values):
+            return "telemetry not finite"
+        north, east, down = tel.position_ned_m
+        if max(abs(north), abs(east), abs(down)) > p.max_position_m:
+            return f"position ({north:.3g}, {east:.3g}, {down:.3g}) m beyond any flight"
+        speed = math.sqrt(sum(v * v for v in tel.velocity_ned_m_s))
+        if speed > p.max_speed_m_s:
+            return f"speed {speed:.3g} m/s above {p.max_speed_m_s:g} m/s"
+        last = self._last
+        if last is not None:
+            step = math.dist((north, east, down), (last.north_m, last.east_m, last.down_m))
+            reach = p.max_speed_m_s * max(0.0, t_s - last.t_s) + p.jump_margin_m
+            if step > reach:
+                return f"position jumped {step:.3g} m in {t_s - last.t_s:.3g} s"
+        return None
