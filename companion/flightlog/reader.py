@@ -19,6 +19,7 @@ from typing import Any
 
 import cv2
 import numpy as np
+import zstandard
 from mcap.exceptions import EndOfFile, InvalidMagic, McapError
 from mcap.records import Channel, Message, Metadata
 from mcap.stream_reader import StreamReader
@@ -150,7 +151,7 @@ def iter_records(path: Path) -> Iterator[tuple[str, Any]]:
             yield "truncated", f"the file ends mid-record at byte {f.tell()}"
         except InvalidMagic:
             raise FlightLogError(f"{path} is not an MCAP file (bad magic bytes)") from None
-        except (McapError, ValueError) as exc:
+        except (McapError, ValueError, zstandard.ZstdError) as exc:
             raise FlightLogError(f"{path} is damaged near byte {f.tell()}: {exc}") from None
 
 
