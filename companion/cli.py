@@ -22,7 +22,7 @@ from types import FrameType
 from typing import TYPE_CHECKING
 
 from companion import __version__
-from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, paper_alpha, preset
+from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, preset_params
 
 if TYPE_CHECKING:
     from companion.core.params import PilotParams
@@ -140,10 +140,7 @@ def _run(args: argparse.Namespace) -> int:
     from companion.runtime.outcome import ExitCode
 
     try:
-        params = preset(args.preset)
-        if args.alpha is not None:
-            planner = dataclasses.replace(params.planner, alpha_m_per_px=paper_alpha(args.alpha))
-            params = dataclasses.replace(params, planner=planner)
+        params = preset_params(args.preset, args.alpha)
         altitude = args.takeoff_alt or params.planner.height_m
         runtime = RuntimeParams(takeoff_altitude_m=altitude, setpoint_rate_hz=args.setpoint_rate,
                                 max_time_s=args.max_time, connect_timeout_s=args.connect_timeout,

@@ -202,6 +202,14 @@ def preset(name: str) -> PilotParams:
         raise ParamError(f"unknown preset {name!r}; choose one of {', '.join(PRESETS)}") from None
 
 
+def preset_params(name: str, alpha: float | None = None) -> PilotParams:
+    """The preset ``name``, flying the paper's ``alpha`` (see :func:`paper_alpha`) if given."""
+    params = preset(name)
+    if alpha is None:
+        return params
+    return replace(params, planner=override(params.planner, alpha_m_per_px=paper_alpha(alpha)))
+
+
 def override(params: Any, **changes: Any) -> Any:
     """``dataclasses.replace`` that names the valid fields when given a wrong one."""
     valid = {f.name for f in fields(params)}

@@ -2,14 +2,13 @@
 
 from __future__ import annotations
 
-import dataclasses
 import json
 import subprocess
 import sys
 
 import pytest
 
-from companion.core.params import DEFAULT_PRESET, paper_alpha, preset
+from companion.core.params import DEFAULT_PRESET, preset_params
 from simbridge.autopilot.rules import AutopilotError
 from simbridge.harness.companion_pilot import CompanionPilot
 from simbridge.lockstep.metrics import Metrics, compute_metrics
@@ -21,11 +20,7 @@ from simbridge.world.track import Track, builtin_track, random_track
 def mission(track: Track, name: str = "paper", alpha: float | None = None,
             sim: LockstepParams | None = None) -> Metrics:
     sim = sim or LockstepParams()
-    params = preset(name)
-    if alpha is not None:
-        params = dataclasses.replace(
-            params, planner=dataclasses.replace(params.planner, alpha_m_per_px=paper_alpha(alpha))
-        )
+    params = preset_params(name, alpha)
     pilot = CompanionPilot(params, sim.camera.width_px, sim.camera.height_px)
     return compute_metrics(fly(track, pilot, sim))
 
