@@ -1,3 +1,8 @@
 """Redline companion: the vision-based line follower that runs beside the autopilot."""
 
-__version__ = "0.1.0"
+from importlib.metadata import PackageNotFoundError, version
+
+try:
+    __version__ = version("redline")  # pyproject.toml's, as installed
+except PackageNotFoundError:  # a source tree on sys.path that was never installed
+    __version__ = "0+unknown"
