@@ -20,7 +20,7 @@ import numpy as np
 
 from companion.flightlog import FlightLog, FlightLogError, read_flight_log
 from companion.flightlog.series import FlightSeries, flight_series
-from simbridge.cli.camera import north_east_arg
+from simbridge.cli.options import north_east_arg
 from simbridge.lockstep.metrics import FlightRecord, compute_metrics
 from simbridge.world.track import Track, TrackError, parse_track_csv, resolve_track
 

@@ -21,7 +21,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 from companion.core.params import DEFAULT_PRESET, PRESETS, preset
-from simbridge.harness.fly import fly_recorded
+from simbridge.harness.flights import fly_recorded
 from simbridge.lockstep.metrics import compute_metrics
 from simbridge.lockstep.runner import LockstepParams
 from simbridge.sensors.camera import CameraParams

@@ -11,7 +11,7 @@ taken port, another camera with our component id), 3 no autopilot heartbeat with
 ``--connect-timeout``, 4 the vehicle closed or broke the connection.
 
 Wiring: :func:`add_camera_arguments` fills a parser, :func:`run_camera` runs it and returns the
-exit code; ``python -m simbridge.cli.camera`` is the same as ``simbridge camera``.
+exit code; ``python -m simbridge camera`` is the same as ``simbridge camera``.
 """
 
 from __future__ import annotations
@@ -21,12 +21,21 @@ import contextlib
 import io
 import logging
 import math
-import sys
 import threading
 import time
 from contextlib import ExitStack
 
-from simbridge.cli.serve import add_video_arguments, open_video, parse_camera_size, stop_on_signals
+from simbridge.cli.options import (
+    add_camera_size_argument,
+    add_duration_argument,
+    add_track_arguments,
+    add_video_arguments,
+    chosen_track,
+    north_east_arg,
+    open_video,
+    parse_camera_size,
+    stop_on_signals,
+)
 from simbridge.follow.bridge import (
     CameraConflictError,
     FollowBridge,
@@ -41,7 +50,7 @@ from simbridge.mavlink.link import LinkError
 from simbridge.realtime.video import VideoError
 from simbridge.sensors.camera import Camera, CameraError, CameraParams
 from simbridge.world.floor import FloorError, FloorMap, FloorParams, TextureKind
-from simbridge.world.track import TrackError, random_track, resolve_track
+from simbridge.world.track import TrackError
 
 log = logging.getLogger(__name__)
 
@@ -73,10 +82,7 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
                    help="local address of the video server (and of a udpout link's socket)")
 
     g = parser.add_argument_group("the track in the vehicle's local frame")
-    g.add_argument("--track", default="mathworks_default",
-                   help="a built-in track name or a track CSV file")
-    g.add_argument("--random-track", metavar="SEED", type=int, default=None,
-                   help="a random track from this seed instead of --track%(default).0s")
+    add_track_arguments(g)
     g.add_argument("--offset", metavar="N,E", type=north_east_arg, default=None,
                    help="local NED north,east (m) of the track's origin (default: the "
                    "vehicle's position when the bridge starts)%(default).0s")
@@ -92,8 +98,7 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--camera-latency", metavar="S", type=float, default=DEFAULT_LATENCY_S,
                    help="capture-to-delivery delay; each frame shows the pose at its capture "
                    "time (0: delivered at once, from the newest pose carried forward)")
-    g.add_argument("--camera-size", metavar="WxH", default="160x120",
-                   help="frame size in pixels")
+    add_camera_size_argument(g)
     g.add_argument("--fov", metavar="DEG", type=float, default=45.0,
                    help="vertical field of view (the competition world's 45 deg)")
     g.add_argument("--texture", choices=_TEXTURES, default="plain", help="floor texture")
@@ -106,19 +111,7 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
                    help="how far past the newest sample a pose may be carried forward; "
                    "further: telemetry stale, frames withheld")
     add_video_arguments(g)
-    parser.add_argument("--duration", metavar="S", type=float, default=None,
-                        help="stop after this many seconds (default: run until Ctrl-C)"
-                        "%(default).0s")
-
-
-def north_east_arg(text: str) -> tuple[float, float]:
-    try:
-        n, e = (float(v) for v in text.split(","))
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(f"{text!r} is not N,E in metres, e.g. 1.5,-2") from exc
-    if not (math.isfinite(n) and math.isfinite(e)):
-        raise argparse.ArgumentTypeError(f"{text!r}: north and east must be finite")
-    return n, e
+    add_duration_argument(parser)
 
 
 def run_camera(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
@@ -146,8 +139,7 @@ def run_camera(args: argparse.Namespace, stop: threading.Event | None = None) ->
 
 
 def _build(args: argparse.Namespace, stack: ExitStack) -> FollowBridge:
-    track = (random_track(args.random_track) if args.random_track is not None
-             else resolve_track(args.track))
+    track = chosen_track(args)
     w, h = parse_camera_size(args.camera_size)
     cam_params = CameraParams(width_px=w, height_px=h, fov_rad=math.radians(args.fov),
                               rate_hz=args.camera_rate, latency_s=args.camera_latency,
@@ -190,13 +182,3 @@ def _open_link(conn: str, sysid: int, bind: str, timeout_s: float) -> FollowLink
             log.info("waiting for %s to accept a connection (%s)", conn, exc)
             time.sleep(1.0)
 
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m simbridge.cli.camera``: the same as ``simbridge camera``."""
-    from simbridge.cli.main import main as simbridge_main
-
-    return simbridge_main(["camera", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

@@ -9,13 +9,14 @@ import logging
 import sys
 
 from simbridge import __version__
+from simbridge.cli import camera, fly, serve
+
+COMMANDS = ("serve", "fly", "camera")
+_TOP_LEVEL_FLAGS = ("-v", "--verbose")  # options before the command that take no value
+_NOT_SERVE = (*COMMANDS, "-h", "--help", "--version")
 
 
 def build_parser() -> argparse.ArgumentParser:
-    from simbridge.cli import camera as follow_cli
-    from simbridge.cli.serve import add_serve_arguments
-    from simbridge.harness.fly import add_fly_arguments
-
     parser = argparse.ArgumentParser(
         prog="simbridge",
         description="Simulated Mambo-class quadrotor with a downward camera over a red-line "
@@ -28,39 +29,36 @@ def build_parser() -> argparse.ArgumentParser:
     common.add_argument("-v", "--verbose", action="store_true", default=argparse.SUPPRESS,
                         help="log debug messages")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    serve = sub.add_parser("serve", help="run the vehicle in real time, speaking MAVLink as PX4 "
-                           "or ArduPilot, with its camera as an MJPEG stream (default)",
-                           parents=[common],
-                           formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    add_serve_arguments(serve)
-    fly = sub.add_parser("fly", help="fly one mission headless on simulated time and print "
-                         "the competition's metrics", parents=[common])
-    add_fly_arguments(fly)
-    camera = sub.add_parser("camera", help="render the downward camera over the track for an "
-                            "external vehicle (ArduPilot or PX4 SITL) and announce it on its link",
-                            description=(follow_cli.__doc__ or "").split("\n\n")[1],
-                            parents=[common],
-                            formatter_class=argparse.ArgumentDefaultsHelpFormatter)
-    follow_cli.add_camera_arguments(camera)
+    p = sub.add_parser("serve", help="run the vehicle in real time, speaking MAVLink as PX4 "
+                       "or ArduPilot, with its camera as an MJPEG stream (default)",
+                       parents=[common], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    serve.add_serve_arguments(p)
+    p = sub.add_parser("fly", help="fly one mission headless on simulated time and print "
+                       "the competition's metrics", parents=[common])
+    fly.add_fly_arguments(p)
+    p = sub.add_parser("camera", help="render the downward camera over the track for an "
+                       "external vehicle (ArduPilot or PX4 SITL) and announce it on its link",
+                       description=(camera.__doc__ or "").split("\n\n")[1],
+                       parents=[common], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    camera.add_camera_arguments(p)
     return parser
 
 
+def with_command(argv: list[str]) -> list[str]:
+    """``argv`` with ``serve`` put first unless, past the top-level flags, it starts with a
+    command or asks for help or the version: ``simbridge [options]`` is ``simbridge serve
+    [options]``, also when an option's value is a command's name (``--track fly``)."""
+    first = next((a for a in argv if a not in _TOP_LEVEL_FLAGS), None)
+    return argv if first in _NOT_SERVE else ["serve", *argv]
+
+
 def main(argv: list[str] | None = None) -> int:
-    argv = list(sys.argv[1:] if argv is None else argv)
-    parser = build_parser()
-    if not set(argv) & {"serve", "fly", "camera", "-h", "--help", "--version"}:
-        argv = ["serve", *argv]  # `simbridge [options]` is `simbridge serve [options]`
-    args = parser.parse_args(argv)
+    """Entry point of the ``simbridge`` command; returns the exit code."""
+    args = build_parser().parse_args(with_command(list(sys.argv[1:] if argv is None else argv)))
     logging.basicConfig(level=logging.DEBUG if args.verbose else logging.INFO,
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     if args.command == "fly":
-        from simbridge.harness.fly import run_fly
-
-        return run_fly(args)
+        return fly.run_fly(args)
     if args.command == "camera":
-        from simbridge.cli.camera import run_camera
-
-        return run_camera(args)
-    from simbridge.cli.serve import run_serve
-
-    return run_serve(args)
+        return camera.run_camera(args)
+    return serve.run_serve(args)

@@ -7,24 +7,31 @@ SITL's SERIAL0. The camera is an MJPEG stream at ``http://127.0.0.1:PORT/stream.
 advertised by a MAVLink camera component (compid 100). Ctrl-C or SIGTERM stops it cleanly.
 
 Wiring: :func:`add_serve_arguments` fills a parser, :func:`run_serve` runs it and returns the
-exit code (0 after a clean stop, 2 for a configuration error such as a taken port).
+exit code (0 after a clean stop, 2 for a configuration error such as a taken port);
+``python -m simbridge serve`` is the same as ``simbridge serve``.
 """
 
 from __future__ import annotations
 
 import argparse
 import logging
-import signal
-import sys
 import threading
 import time
-from collections.abc import Iterator
-from contextlib import ExitStack, contextmanager
-from types import FrameType
+from contextlib import ExitStack
 
 from simbridge.autopilot.commands import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
+from simbridge.cli.options import (
+    add_camera_size_argument,
+    add_duration_argument,
+    add_track_arguments,
+    add_video_arguments,
+    chosen_track,
+    open_video,
+    parse_camera_size,
+    stop_on_signals,
+)
 from simbridge.mavlink.ardupilot import ArduPilotPersona
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.common import Persona
@@ -37,11 +44,10 @@ from simbridge.realtime.video import MjpegServer, VideoError
 from simbridge.sensors.camera import Camera, CameraError, CameraParams
 from simbridge.vehicle.controller import CONTROLLER_PRESETS, ControllerError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams
-from simbridge.world.track import TrackError, random_track, resolve_track
+from simbridge.world.track import TrackError
 
 log = logging.getLogger(__name__)
 
-DEFAULT_VIDEO_PORT = 8090  # ours: clear of RTSP's 8554, QGC's UDP 5600 and the usual 8080
 PX4_OFFBOARD_CONN = "udpout:127.0.0.1:14540"  # PX4 SITL instance 0, offboard API link
 PX4_GCS_CONN = "udpout:127.0.0.1:14550"  # PX4 SITL GCS link
 ARDUPILOT_PORT = 5760  # ArduPilot SITL SERIAL0
@@ -86,39 +92,14 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--seed", type=int, default=0, help="seed of every random choice")
 
     g = parser.add_argument_group("world and camera")
-    g.add_argument("--track", default="mathworks_default",
-                   help="a built-in track name or a track CSV file")
-    g.add_argument("--random-track", metavar="SEED", type=int, default=None,
-                   help="fly a random track from this seed instead of --track%(default).0s")
+    add_track_arguments(g)
     g.add_argument("--camera-rate", metavar="HZ", type=float, default=5.0,
                    help="frames per second (the physics rate must be a multiple of it)")
-    g.add_argument("--camera-size", metavar="WxH", default="160x120",
-                   help="frame size in pixels")
+    add_camera_size_argument(g)
     add_video_arguments(g)
     g.add_argument("--no-video", action="store_true",
                    help="no camera, no video server, no camera component")
-    parser.add_argument("--duration", metavar="S", type=float, default=None,
-                        help="stop after this many seconds (default: run until Ctrl-C)"
-                        "%(default).0s")
-
-
-def add_video_arguments(group: argparse._ArgumentGroup) -> None:
-    """--video-port and --video-host, shared with ``simbridge camera``."""
-    group.add_argument("--video-port", metavar="PORT", type=int, default=DEFAULT_VIDEO_PORT,
-                       help="HTTP port of the MJPEG stream (0: any free port)")
-    group.add_argument("--video-host", metavar="HOST", default=None,
-                       help="host the advertised stream URL names (default: --bind; with a "
-                       "wildcard --bind such as 0.0.0.0, give this machine's address so that "
-                       "clients on other machines can open the stream)")
-
-
-def open_video(args: argparse.Namespace) -> MjpegServer:
-    """The MJPEG server of --bind/--video-port, its URL naming --video-host."""
-    video = MjpegServer(args.bind, args.video_port, public_host=args.video_host)
-    if args.video_host is None and args.bind in ("", "0.0.0.0", "::"):
-        log.warning("video served on all interfaces but advertised as %s; clients on other "
-                    "machines need --video-host THIS_MACHINES_ADDRESS", video.stream_url)
-    return video
+    add_duration_argument(parser)
 
 
 def _home(text: str) -> Home:
@@ -126,15 +107,6 @@ def _home(text: str) -> Home:
         return parse_home(text)
     except ValueError as exc:
         raise argparse.ArgumentTypeError(str(exc)) from exc
-
-
-def parse_camera_size(text: str) -> tuple[int, int]:
-    """``WxH`` (e.g. 160x120) as (width, height) pixels; argparse errors otherwise."""
-    try:
-        w, h = (int(v) for v in text.lower().split("x"))
-    except ValueError as exc:
-        raise CameraError(f"--camera-size {text!r} must be WIDTHxHEIGHT, e.g. 160x120") from exc
-    return w, h
 
 
 def _rules(args: argparse.Namespace) -> AutopilotRules:
@@ -165,25 +137,6 @@ def _connections(args: argparse.Namespace) -> list[tuple[str, str]]:
     return [(c, "onboard") for c in onboard] + [(c, "gcs") for c in gcs]
 
 
-@contextmanager
-def stop_on_signals(stop: threading.Event) -> Iterator[None]:
-    """SIGINT and SIGTERM set ``stop`` (main thread only); previous handlers restored after."""
-    if threading.current_thread() is not threading.main_thread():
-        yield
-        return
-
-    def handler(signum: int, frame: FrameType | None) -> None:
-        log.info("%s: stopping", signal.Signals(signum).name)
-        stop.set()
-
-    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
-    try:
-        yield
-    finally:
-        for s, h in old.items():
-            signal.signal(s, h)
-
-
 _CONFIG_ERRORS = (TrackError, FloorError, CameraError, ControllerError, AutopilotError, LinkError,
                   VideoError, ValueError)
 
@@ -205,8 +158,7 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
 
 
 def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
-    track = random_track(args.random_track) if args.random_track is not None \
-        else resolve_track(args.track)
+    track = chosen_track(args)
     ap = Autopilot(_rules(args), args.controller, physics_rate_hz=args.physics_rate,
                    seed=args.seed)
     camera: Camera | None = None
@@ -237,14 +189,3 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
              ", ".join(link.name for link in links),
              f"; camera at {video.stream_url}" if video is not None else "")
     return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None)
-
-
-def main(argv: list[str] | None = None) -> int:
-    """``python -m simbridge.cli.serve``: the same as ``simbridge serve`` (tests, debugging)."""
-    from simbridge.cli.main import main as simbridge_main
-
-    return simbridge_main(["serve", *(sys.argv[1:] if argv is None else argv)])
-
-
-if __name__ == "__main__":
-    raise SystemExit(main())

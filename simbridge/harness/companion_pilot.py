@@ -1,21 +1,19 @@
 """The companion core as a lockstep :class:`simbridge.lockstep.runner.Pilot`.
 
-This adapter is the one place where simbridge meets the companion: it turns the simulator's
-telemetry into the companion's and the companion's decisions into the simulator's commands.
-The companion never imports simbridge.
+This adapter turns the simulator's telemetry into the companion's and the companion's
+decisions into the simulator's commands. The companion never imports simbridge.
 """
 
 from __future__ import annotations
 
 from collections.abc import Callable
-from typing import Protocol
 
 import numpy as np
 from numpy.typing import NDArray
 
 from companion.core.ips import IpsResult
 from companion.core.params import PilotParams
-from companion.core.pilot import Pilot
+from companion.core.pilot import CorePilot, Pilot
 from companion.core.types import Decision, MissionState, Telemetry
 from simbridge.autopilot.modes import LandedState
 from simbridge.autopilot.telemetry import VehicleTelemetry
@@ -32,15 +30,6 @@ def companion_telemetry(tel: VehicleTelemetry) -> Telemetry:
         roll_rad=tel.roll_rad,
         pitch_rad=tel.pitch_rad,
     )
-
-
-class CorePilot(Protocol):
-    """The companion core's calls: :class:`companion.core.pilot.Pilot`, or a wrapper of it
-    (e.g. :class:`companion.flightlog.RecordingPilot`)."""
-
-    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult: ...
-
-    def step(self, t_s: float, telemetry: Telemetry) -> Decision: ...
 
 
 class CompanionPilot:

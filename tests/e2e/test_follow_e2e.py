@@ -1,5 +1,5 @@
 """Three processes: a vehicle with its camera off (``simbridge serve --no-video``), the camera
-bridge following it on a second MAVLink link (``python -m simbridge.cli.camera``, i.e.
+bridge following it on a second MAVLink link (``python -m simbridge camera``, i.e.
 ``simbridge camera --follow``), and ``companion run`` flying it with the bridge's frames.
 
 The vehicle stands in for ArduPilot SITL (two TCP serial ports, like 5760 and 5762) or PX4 SITL
@@ -66,7 +66,7 @@ def start_bridge(procs: Processes, follow: str, track: Path) -> Bridge:
     """The camera bridge on ``follow``; returns once it serves frames."""
     video = free_port()
     log_path = procs.tmp / "bridge.log"
-    cmd = [PYTHON, "-m", "simbridge.cli.camera", "--follow", follow, "--track", str(track),
+    cmd = [PYTHON, "-m", "simbridge", "camera", "--follow", follow, "--track", str(track),
            "--video-port", str(video), "--connect-timeout", "15"]
     with log_path.open("wb") as log:
         proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=procs.env,

@@ -19,7 +19,7 @@ def free_port(kind: int = socket.SOCK_DGRAM) -> int:
 
 
 class Serve:
-    """Starts `python -m simbridge.cli.serve ARGS` children, each logging to the test's tmp dir."""
+    """Starts `python -m simbridge serve ARGS` children, each logging to the test's tmp dir."""
 
     def __init__(self, tmp_path: Path) -> None:
         self._tmp = tmp_path
@@ -29,7 +29,7 @@ class Serve:
 
     def start(self, *args: str) -> subprocess.Popen[bytes]:
         with open(self._tmp / f"simbridge-{len(self.procs)}.log", "w") as log:  # child keeps it
-            proc = subprocess.Popen([sys.executable, "-m", "simbridge.cli.serve", *args],
+            proc = subprocess.Popen([sys.executable, "-m", "simbridge", "serve", *args],
                                     stdout=subprocess.DEVNULL, stderr=log)
         self.procs.append(proc)
         return proc

@@ -14,7 +14,7 @@ from pymavlink.dialects.v20 import all as mav
 
 from simbridge.autopilot.commands import Autopilot
 from simbridge.cli.main import build_parser
-from simbridge.cli.serve import open_video
+from simbridge.cli.options import open_video
 from simbridge.mavlink.link import MavlinkLink
 from simbridge.realtime.loop import RealtimeLoop
 from simbridge.realtime.video import MjpegServer

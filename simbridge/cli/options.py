@@ -1,0 +1,113 @@
+"""What the ``simbridge`` commands share: their common options, how those are read back, and
+stopping cleanly on Ctrl-C or SIGTERM.
+
+``serve`` and ``camera`` format their help with ArgumentDefaultsHelpFormatter, ``fly`` without
+it; the track options, shared by all three, name their default themselves.
+"""
+
+from __future__ import annotations
+
+import argparse
+import logging
+import math
+import signal
+import threading
+from collections.abc import Iterator
+from contextlib import contextmanager
+from types import FrameType
+
+from simbridge.realtime.video import MjpegServer
+from simbridge.sensors.camera import CameraError
+from simbridge.world.track import Track, random_track, resolve_track
+
+log = logging.getLogger(__name__)
+
+DEFAULT_VIDEO_PORT = 8090  # ours: clear of RTSP's 8554, QGC's UDP 5600 and the usual 8080
+
+ArgumentGroup = argparse.ArgumentParser | argparse._ArgumentGroup
+
+
+def add_track_arguments(group: ArgumentGroup) -> None:
+    """--track and --random-track; :func:`chosen_track` reads them back."""
+    group.add_argument("--track", default="mathworks_default",
+                       help="a built-in track name or a track CSV file (default: %(default)s)")
+    group.add_argument("--random-track", metavar="SEED", type=int, default=None,
+                       help="a random track from this seed instead of --track%(default).0s")
+
+
+def chosen_track(args: argparse.Namespace) -> Track:
+    """The track of --random-track if given, else of --track."""
+    if args.random_track is not None:
+        return random_track(args.random_track)
+    return resolve_track(args.track)
+
+
+def add_camera_size_argument(group: ArgumentGroup) -> None:
+    """--camera-size WxH; :func:`parse_camera_size` reads it."""
+    group.add_argument("--camera-size", metavar="WxH", default="160x120",
+                       help="frame size in pixels")
+
+
+def parse_camera_size(text: str) -> tuple[int, int]:
+    """``WxH`` (e.g. 160x120) as (width, height) pixels; :class:`CameraError` otherwise."""
+    try:
+        w, h = (int(v) for v in text.lower().split("x"))
+    except ValueError as exc:
+        raise CameraError(f"--camera-size {text!r} must be WIDTHxHEIGHT, e.g. 160x120") from exc
+    return w, h
+
+
+def add_video_arguments(group: ArgumentGroup) -> None:
+    """--video-port and --video-host; :func:`open_video` serves them (with --bind)."""
+    group.add_argument("--video-port", metavar="PORT", type=int, default=DEFAULT_VIDEO_PORT,
+                       help="HTTP port of the MJPEG stream (0: any free port)")
+    group.add_argument("--video-host", metavar="HOST", default=None,
+                       help="host the advertised stream URL names (default: --bind; with a "
+                       "wildcard --bind such as 0.0.0.0, give this machine's address so that "
+                       "clients on other machines can open the stream)")
+
+
+def open_video(args: argparse.Namespace) -> MjpegServer:
+    """The MJPEG server of --bind/--video-port, its URL naming --video-host."""
+    video = MjpegServer(args.bind, args.video_port, public_host=args.video_host)
+    if args.video_host is None and args.bind in ("", "0.0.0.0", "::"):
+        log.warning("video served on all interfaces but advertised as %s; clients on other "
+                    "machines need --video-host THIS_MACHINES_ADDRESS", video.stream_url)
+    return video
+
+
+def add_duration_argument(parser: argparse.ArgumentParser) -> None:
+    """--duration S: how long a real-time command runs (default: until stopped)."""
+    parser.add_argument("--duration", metavar="S", type=float, default=None,
+                        help="stop after this many seconds (default: run until Ctrl-C)"
+                        "%(default).0s")
+
+
+def north_east_arg(text: str) -> tuple[float, float]:
+    """An argparse type: ``N,E`` in metres, both finite."""
+    try:
+        n, e = (float(v) for v in text.split(","))
+    except ValueError as exc:
+        raise argparse.ArgumentTypeError(f"{text!r} is not N,E in metres, e.g. 1.5,-2") from exc
+    if not (math.isfinite(n) and math.isfinite(e)):
+        raise argparse.ArgumentTypeError(f"{text!r}: north and east must be finite")
+    return n, e
+
+
+@contextmanager
+def stop_on_signals(stop: threading.Event) -> Iterator[None]:
+    """SIGINT and SIGTERM set ``stop`` (main thread only); previous handlers restored after."""
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+
+    def handler(signum: int, frame: FrameType | None) -> None:
+        log.info("%s: stopping", signal.Signals(signum).name)
+        stop.set()
+
+    old = {s: signal.signal(s, handler) for s in (signal.SIGINT, signal.SIGTERM)}
+    try:
+        yield
+    finally:
+        for s, h in old.items():
+            signal.signal(s, h)
