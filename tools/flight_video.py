@@ -1,8 +1,7 @@
-#!/usr/bin/env python3
 """Render an annotated video of a flight from its flight log.
 
-    python tools/flight_video.py LOG [--out flight.mp4] [--scale 4] [--fps F]
-    python tools/flight_video.py LOG --still 12.5 --out frame.png     # one frame, as PNG
+    redline-flight-video LOG [--out flight.mp4] [--scale 4] [--fps F]
+    redline-flight-video LOG --still 12.5 --out frame.png     # one frame, as PNG
 
 Each video frame shows the camera frame (left) and the IPS's binary mask (right), both with
 the annulus, the searched arc sector, the virtual target point (VTP), the end marker, and a
@@ -16,7 +15,6 @@ from __future__ import annotations
 
 import argparse
 import logging
-import sys
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -30,6 +28,9 @@ from companion.flightlog import FlightLog, FlightLogError, FrameCall, read_fligh
 from companion.replay import first_difference, replay_calls
 from companion.view.overlay import draw_overlay
 
+from .report import Failure, report
+
+PROG = "redline-flight-video"
 log = logging.getLogger("flight_video")
 
 U8 = NDArray[np.uint8]
@@ -116,9 +117,31 @@ def _camera_fps(frames: list[Annotated]) -> float:
     return float(1.0 / np.median(np.diff(t)))
 
 
+def _render(args: argparse.Namespace) -> Path:
+    """Write the video (or the --still PNG) of ``args.log``; returns its path."""
+    flight = read_flight_log(args.log)
+    frames, differing = annotated_frames(flight)
+    if differing:
+        log.warning("%d of %d IPS results differ from the recording (the core changed "
+                    "since the flight): the video shows today's results", differing,
+                    len(frames))
+    if args.still is not None:
+        if not frames:
+            raise FlightLogError("the log holds no frames")
+        a = min(frames, key=lambda f: abs(f.call.t_s - args.still))
+        out: Path = args.out or flight.path.with_name(f"flight-{a.call.t_s:.1f}.png")
+        if not cv2.imwrite(str(out), compose(a, args.scale)):
+            raise FlightLogError(f"cannot write {out}")
+        return out
+    out = args.out or flight.path.with_suffix(".mp4")
+    n = write_video(frames, out, args.scale, args.fps or _camera_fps(frames))
+    log.info("%d frames at %.1f fps", n, args.fps or _camera_fps(frames))
+    return out
+
+
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.INFO, format="%(levelname)s %(name)s: %(message)s")
-    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0],
+    ap = argparse.ArgumentParser(prog=PROG, description=(__doc__ or "").split("\n\n")[0],
                                  epilog="exit codes: 0 written, 2 bad log or output")
     ap.add_argument("log", help="flight log folder or .mcap file")
     ap.add_argument("--out", type=Path, help="video (.mp4, .avi) or, with --still, PNG "
@@ -132,29 +155,7 @@ def main(argv: list[str] | None = None) -> int:
     args = ap.parse_args(argv)
     if not 1 <= args.scale <= 16:
         ap.error("--scale must be in 1..16")
-    try:
-        flight = read_flight_log(args.log)
-        frames, differing = annotated_frames(flight)
-        if differing:
-            log.warning("%d of %d IPS results differ from the recording (the core changed "
-                        "since the flight): the video shows today's results", differing,
-                        len(frames))
-        if args.still is not None:
-            if not frames:
-                raise FlightLogError("the log holds no frames")
-            a = min(frames, key=lambda f: abs(f.call.t_s - args.still))
-            out = args.out or flight.path.with_name(f"flight-{a.call.t_s:.1f}.png")
-            if not cv2.imwrite(str(out), compose(a, args.scale)):
-                raise FlightLogError(f"cannot write {out}")
-        else:
-            out = args.out or flight.path.with_suffix(".mp4")
-            n = write_video(frames, out, args.scale, args.fps or _camera_fps(frames))
-            log.info("%d frames at %.1f fps", n, args.fps or _camera_fps(frames))
-    except FlightLogError as exc:
-        print(f"flight_video: error: {exc}", file=sys.stderr)
-        return 2
-    print(out)
-    return 0
+    return report(PROG, lambda: _render(args), Failure((FlightLogError,), 2))
 
 
 if __name__ == "__main__":

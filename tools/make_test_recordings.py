@@ -1,7 +1,6 @@
-#!/usr/bin/env python3
 """Make the flight recordings in tests/data: short lockstep flights recorded as flight logs.
 
-    python tools/make_test_recordings.py [--out tests/data] [--only NAME ...] [--preset P]
+    redline-make-test-recordings [--out tests/data] [--only NAME ...] [--preset P]
 
 Each recording is a whole flight (the core is stateful, so replay starts at the take-off) on
 a short track: a straight run ending with the marker approach and landing, a sharp corner,
@@ -20,14 +19,15 @@ import sys
 from dataclasses import dataclass, field
 from pathlib import Path
 
-from companion.core.params import DEFAULT_PRESET, PRESETS, preset
-from simbridge.harness.fly import fly_recorded
+from companion.core.params import DEFAULT_PRESET, PRESETS
+from simbridge.harness.preset_flight import fly_preset
 from simbridge.lockstep.metrics import compute_metrics
 from simbridge.lockstep.runner import LockstepParams
 from simbridge.sensors.camera import CameraParams
 from simbridge.world.floor import FloorParams
 from simbridge.world.track import parse_track_csv
 
+PROG = "redline-make-test-recordings"
 REPO = Path(__file__).resolve().parents[1]
 
 
@@ -83,8 +83,8 @@ def make(rec: Recording, out_dir: Path, preset_name: str) -> str:
                          max_time_s=rec.max_time_s, seed=rec.seed)
     path = out_dir / f"{rec.name}.mcap"
     path.unlink(missing_ok=True)
-    flight = fly_recorded(track, preset(preset_name), sim, path, preset=preset_name,
-                          argv=[f"tools/make_test_recordings.py --only {rec.name}"])
+    flight = fly_preset(track, preset_name, sim, log_file=path,
+                        argv=[f"{PROG} --only {rec.name}"])
     m = compute_metrics(flight)
     verdict = "landed on the marker" if m.success else f"({m.failure})"
     return (f"{rec.name:<10} {flight.sim_time_s:5.1f} s, {flight.frames:3d} frames, "
@@ -93,7 +93,7 @@ def make(rec: Recording, out_dir: Path, preset_name: str) -> str:
 
 def main(argv: list[str] | None = None) -> int:
     logging.basicConfig(level=logging.WARNING)
-    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0])
+    ap = argparse.ArgumentParser(prog=PROG, description=(__doc__ or "").split("\n\n")[0])
     ap.add_argument("--out", type=Path, default=REPO / "tests" / "data",
                     help="folder for the .mcap files (default: tests/data)")
     ap.add_argument("--only", nargs="+", choices=[r.name for r in RECORDINGS],

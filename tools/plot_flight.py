@@ -1,8 +1,7 @@
-#!/usr/bin/env python3
 """Plot a flight from its flight log to one PNG: track vs trajectory, velocity, pixel errors,
 mission state over time.
 
-    python tools/plot_flight.py LOG [--track NAME_OR_CSV] [--out flight.png]
+    redline-plot-flight LOG [--track NAME_OR_CSV [--offset N,E] [--yaw DEG]] [--out flight.png]
 
 LOG is a log folder or its flight.mcap; the PNG goes beside it unless --out says otherwise.
 The track is drawn when known (lockstep logs carry it; --track for a real flight). Needs
@@ -12,7 +11,6 @@ matplotlib (pip install 'redline[plots]').
 from __future__ import annotations
 
 import argparse
-import sys
 from pathlib import Path
 from typing import TYPE_CHECKING
 
@@ -21,15 +19,17 @@ import numpy as np
 from companion.core.types import MissionState
 from companion.flightlog import FlightLog, FlightLogError, read_flight_log
 from companion.flightlog.series import FlightSeries, flight_series
+from simbridge.harness.log_metrics import flight_track
 from simbridge.world.track import Track, TrackError
 
-sys.path.insert(0, str(Path(__file__).resolve().parent))
-from flight_metrics import add_track_arguments, flight_track  # a sibling script
+from .report import Failure, report
+from .track_options import add_track_arguments
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
     from matplotlib.patches import Circle
 
+PROG = "redline-plot-flight"
 STATES = [s.name for s in MissionState]
 
 
@@ -119,27 +119,22 @@ def _state_panel(ax: Axes, s: FlightSeries) -> None:
     ax.set_title("mission state")
 
 
+def _plot(args: argparse.Namespace) -> Path:
+    flight = read_flight_log(args.log)
+    track = flight_track(flight, args.track, args.offset, args.yaw)
+    return plot_flight(flight, track, args.out or flight.path.with_suffix(".png"))
+
+
 def main(argv: list[str] | None = None) -> int:
-    ap = argparse.ArgumentParser(description=(__doc__ or "").split("\n\n")[0],
+    ap = argparse.ArgumentParser(prog=PROG, description=(__doc__ or "").split("\n\n")[0],
                                  epilog="exit codes: 0 written, 2 bad log or track, "
                                         "3 matplotlib missing")
     ap.add_argument("log", help="flight log folder or .mcap file")
     add_track_arguments(ap)
     ap.add_argument("--out", type=Path, help="PNG to write (default: flight.png beside the log)")
     args = ap.parse_args(argv)
-    try:
-        flight = read_flight_log(args.log)
-        track = flight_track(flight, args)
-        out = args.out or flight.path.with_suffix(".png")
-        plot_flight(flight, track, out)
-    except (FlightLogError, TrackError) as exc:
-        print(f"plot_flight: error: {exc}", file=sys.stderr)
-        return 2
-    except ImportError as exc:
-        print(f"plot_flight: error: {exc}; pip install 'redline[plots]'", file=sys.stderr)
-        return 3
-    print(out)
-    return 0
+    return report(PROG, lambda: _plot(args), Failure((FlightLogError, TrackError), 2),
+                  Failure((ImportError,), 3, "; pip install 'redline[plots]'"))
 
 
 if __name__ == "__main__":

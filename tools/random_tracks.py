@@ -1,7 +1,6 @@
-#!/usr/bin/env python3
 """Fly random tracks in lockstep with several presets and print each one's success rate.
 
-    python tools/random_tracks.py [--seeds 0-19] [--presets paper,authors,redline] [--json]
+    redline-random-tracks [--seeds 0-19] [--presets paper,authors,redline] [--json]
 
 Every failure is listed with its reason, so a regression shows where it happened.
 """
@@ -14,10 +13,10 @@ import json
 import logging
 import sys
 
-from companion.core.params import PRESETS, preset
-from simbridge.harness.companion_pilot import CompanionPilot
+from companion.core.params import PRESETS
+from simbridge.harness.preset_flight import fly_preset
 from simbridge.lockstep.metrics import compute_metrics
-from simbridge.lockstep.runner import LockstepParams, fly
+from simbridge.lockstep.runner import LockstepParams
 from simbridge.world.track import random_track
 
 
@@ -34,24 +33,24 @@ def _seeds(text: str) -> range:
     return range(int(lo), int(hi or lo) + 1)
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="redline-random-tracks",
+                                 description=(__doc__ or "").split("\n\n")[0])
     ap.add_argument("--seeds", default="0-19",
                     help="seed range A-B, inclusive (default: %(default)s)")
     ap.add_argument("--presets", default=",".join(PRESETS),
                     help="comma-separated presets (default: %(default)s)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     logging.disable(logging.INFO)
     seeds = _seeds(args.seeds)
     sim = LockstepParams()
     report: dict[str, Summary] = {}
     for name in args.presets.split(","):
-        params = preset(name)
         failures: dict[int, str | None] = {}
         times: list[float] = []
         for seed in seeds:
-            m = compute_metrics(fly(random_track(seed), CompanionPilot(params, 160, 120), sim))
+            m = compute_metrics(fly_preset(random_track(seed), name, sim))
             if m.success and m.mission_time_s is not None:
                 times.append(m.mission_time_s)
             else:

@@ -5,7 +5,7 @@ bearings (line following) and, for each bearing, the line ending in the red end 
 Sizes 160x120 (the competition camera) and 640x480; widths scale with the frame (10 cm line
 = 17 px, 20 cm marker = 33 px at 160x120). One core: cv2.setNumThreads(1).
 
-    python tools/bench_ips.py [--frames N] [--preset paper|authors] [--json]
+    redline-bench-ips [--frames N] [--preset paper|authors] [--json]
 """
 
 from __future__ import annotations
@@ -148,7 +148,8 @@ def print_table(report: dict[str, Any]) -> None:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    parser = argparse.ArgumentParser(prog="redline-bench-ips",
+                                     description=(__doc__ or "").split("\n\n")[0])
     parser.add_argument(
         "--frames", type=int, default=2000, help="timed frames per size (default: %(default)s)"
     )
@@ -172,4 +173,4 @@ def main(argv: list[str] | None = None) -> int:
 
 
 if __name__ == "__main__":
-    sys.exit(main())
+    raise SystemExit(main())

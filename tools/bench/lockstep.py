@@ -1,11 +1,10 @@
-#!/usr/bin/env python3
 """Lockstep real-time factor of a whole mission (physics, rendering, IPS, planner).
 
 Flies the default track (or --track) --runs times with the companion as the pilot and prints
 simulated seconds per wall second, median over the runs, plus where the time goes: the same
 mission flown with a pilot that never looks at its frames gives the physics+rendering share.
 
-    python tools/bench_lockstep.py [--runs 3] [--track NAME_OR_CSV] [--json]
+    redline-bench-lockstep [--runs 3] [--track NAME_OR_CSV] [--json]
 """
 
 from __future__ import annotations
@@ -16,28 +15,28 @@ import statistics
 
 import cv2
 
-from companion.core.params import DEFAULT_PRESET, preset
-from simbridge.harness.companion_pilot import CompanionPilot
+from companion.core.params import DEFAULT_PRESET
+from simbridge.harness.preset_flight import fly_preset
 from simbridge.lockstep.metrics import compute_metrics
-from simbridge.lockstep.runner import LockstepParams, fly
+from simbridge.lockstep.runner import LockstepParams
 from simbridge.world.track import resolve_track
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="redline-bench-lockstep",
+                                 description=(__doc__ or "").split("\n\n")[0])
     ap.add_argument("--runs", type=int, default=3, help="missions to fly (default: %(default)s)")
     ap.add_argument("--track", default="mathworks_default", help="track (default: %(default)s)")
     ap.add_argument("--preset", default=DEFAULT_PRESET,
                     help="companion preset (default: %(default)s)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     cv2.setNumThreads(1)
     track = resolve_track(args.track)
     sim = LockstepParams()
     factors, walls, sims = [], [], []
     for _ in range(args.runs):
-        pilot = CompanionPilot(preset(args.preset), sim.camera.width_px, sim.camera.height_px)
-        m = compute_metrics(fly(track, pilot, sim))
+        m = compute_metrics(fly_preset(track, args.preset, sim))
         factors.append(m.real_time_factor)
         walls.append(m.wall_time_s)
         sims.append(m.sim_time_s)

@@ -1,4 +1,3 @@
-#!/usr/bin/env python3
 """Real-time path: frame-to-setpoint latency and setpoint-stream jitter over real MAVLink.
 
 Starts `simbridge serve` (PX4 persona) and `companion run` as two processes on 127.0.0.1,
@@ -6,7 +5,7 @@ flies the track once on the wall clock and prints what the companion measured: t
 frame's arrival to the first setpoint planned on it leaving (median, p99), and the intervals of
 the setpoint stream (mean, standard deviation, max).
 
-    python tools/bench_realtime.py [--track NAME_OR_CSV] [--driver pymavlink|mavsdk] [--json]
+    redline-bench-realtime [--track NAME_OR_CSV] [--driver pymavlink|mavsdk] [--json]
 """
 
 from __future__ import annotations
@@ -27,14 +26,15 @@ def _free_port(kind: int) -> int:
         return int(s.getsockname()[1])
 
 
-def main() -> int:
-    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(prog="redline-bench-realtime",
+                                 description=(__doc__ or "").split("\n\n")[0])
     ap.add_argument("--track", default="mathworks_default",
                     help="track flown (default: %(default)s, about 40 s of wall clock)")
     ap.add_argument("--driver", default="pymavlink", choices=("pymavlink", "mavsdk"),
                     help="companion's vehicle link (default: %(default)s)")
     ap.add_argument("--json", action="store_true", help="print one JSON object")
-    args = ap.parse_args()
+    args = ap.parse_args(argv)
     port, video = _free_port(socket.SOCK_DGRAM), _free_port(socket.SOCK_STREAM)
     with tempfile.TemporaryDirectory() as tmp:
         summary = Path(tmp) / "summary.json"
