@@ -23,7 +23,8 @@ from simbridge.harness.flights import (
     DEFAULT_PRESET,
     PRESET_NAMES,
     SETUP_ERRORS,
-    fly_once,
+    fly_preset,
+    log_file_in,
     prepare_log_dir,
 )
 from simbridge.lockstep.metrics import FlightRecord, Metrics, compute_metrics, format_table
@@ -79,7 +80,8 @@ def run_fly(args: argparse.Namespace) -> int:
         rows: list[tuple[str, Metrics]] = []
         for alpha in alphas:
             log_dir = log_root / f"alpha-{alpha}" if log_root and len(alphas) > 1 else log_root
-            rec = fly_once(track, sim, args.preset, alpha, log_dir, argv=sys.argv[1:])
+            log_file = log_file_in(log_dir) if log_dir is not None else None
+            rec = fly_preset(track, sim, args.preset, alpha, log_file=log_file, argv=sys.argv[1:])
             rows.append((f"alpha={alpha}" if alpha is not None else track.name,
                          compute_metrics(rec)))
             if args.out:

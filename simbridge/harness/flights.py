@@ -30,8 +30,9 @@ __all__ = [
     "DEFAULT_PRESET",
     "PRESET_NAMES",
     "SETUP_ERRORS",
-    "fly_once",
+    "fly_preset",
     "fly_recorded",
+    "log_file_in",
     "prepare_log_dir",
 ]
 
@@ -42,15 +43,19 @@ PRESET_NAMES = tuple(sorted(PRESETS))  # the companion's parameter presets
 SETUP_ERRORS: tuple[type[Exception], ...] = (ParamError, FlightLogError)
 
 
-def fly_once(track: Track, sim: LockstepParams, preset: str, alpha: float | None = None,
-             log_dir: Path | None = None, argv: list[str] | None = None) -> FlightRecord:
+def fly_preset(track: Track, sim: LockstepParams, preset: str, alpha: float | None = None, *,
+               log_file: Path | None = None, argv: list[str] | None = None) -> FlightRecord:
     """One mission with the companion's ``preset`` (flying the paper's ``alpha`` if given);
-    recorded into ``log_dir`` if given, with ``argv`` as the command line."""
+    recorded into the new MCAP file ``log_file`` if given, with ``argv`` as the command line."""
     params = preset_params(preset, alpha)
-    if log_dir is None:
+    if log_file is None:
         return fly(track, CompanionPilot(params, sim.camera.width_px, sim.camera.height_px), sim)
-    return fly_recorded(track, params, sim, prepare_log_dir(log_dir) / LOG_FILE,
-                        preset=preset, argv=argv)
+    return fly_recorded(track, params, sim, log_file, preset=preset, argv=argv)
+
+
+def log_file_in(folder: Path | None) -> Path:
+    """The flight log file to write in ``folder`` (created; None: a new dated folder)."""
+    return prepare_log_dir(folder) / LOG_FILE
 
 
 def fly_recorded(track: Track, params: PilotParams, sim: LockstepParams, log_file: Path, *,
