@@ -118,22 +118,40 @@ class Track:
         return d
 
 
+MAX_TRACK_CSV_BYTES = 1 << 20  # ours: a 1000-strip track is about 60 kB
+MAX_STRIPS = 1000  # ours: far more than tape can lay in a room; rendering costs per strip
+MAX_ROW_CHARS = 200  # ours: "strip_start,-123.4567,..." is under 60
+
+
 def load_track_csv(path: str | Path, name: str | None = None) -> Track:
     """Read a track in the competition CSV format; raises :class:`TrackError` on bad rows."""
     path = Path(path)
     try:
-        text = path.read_text(encoding="utf-8")
+        with path.open("rb") as f:
+            data = f.read(MAX_TRACK_CSV_BYTES + 1)
     except OSError as exc:
         raise TrackError(f"cannot read track file {path}: {exc.strerror}") from exc
+    if len(data) > MAX_TRACK_CSV_BYTES:
+        raise TrackError(f"track file {path} is over {MAX_TRACK_CSV_BYTES >> 10} KiB: not a "
+                         f"track (at most {MAX_STRIPS} strips)")
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as exc:
+        raise TrackError(f"track file {path} is not UTF-8 text ({exc.reason} at byte "
+                         f"{exc.start})") from None
     return parse_track_csv(text, name or path.stem, source=str(path))
 
 
 def parse_track_csv(text: str, name: str, source: str = "<text>") -> Track:
     """Parse the CSV format described in the module docstring."""
+    if len(text) > MAX_TRACK_CSV_BYTES:
+        raise TrackError(f"{source}: over {MAX_TRACK_CSV_BYTES >> 10} KiB of text: not a track")
     strips: list[Strip] = []
     marker: Marker | None = None
     pending: tuple[tuple[float, float], float] | None = None
-    rows = (ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#"))
+    rows = [ln for ln in text.splitlines() if ln.strip() and not ln.lstrip().startswith("#")]
+    if any(len(ln) > MAX_ROW_CHARS for ln in rows):
+        raise TrackError(f"{source}: a row is over {MAX_ROW_CHARS} characters: not a track row")
     for lineno, row in enumerate(csv.reader(rows), start=1):
         if row and row[0].strip() == "kind":
             continue
@@ -155,6 +173,8 @@ def parse_track_csv(text: str, name: str, source: str = "<text>") -> Track:
                 raise TrackError(f"{source}: row {lineno}: strip_end without a strip_start")
             strips.append(Strip(pending[0], (north, east), pending[1]))
             pending = None
+            if len(strips) > MAX_STRIPS:
+                raise TrackError(f"{source}: row {lineno}: more than {MAX_STRIPS} strips")
         elif kind == "marker":
             if marker is not None:
                 raise TrackError(f"{source}: row {lineno}: a second marker")
