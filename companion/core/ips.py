@@ -32,10 +32,9 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.core import kernels
+from companion.core.angles import TWO_PI, wrap_rad
 from companion.core.disc_erosion import DiscErosion, Sums, disc_rows
 from companion.core.params import IpsParams
-
-TWO_PI = 2.0 * math.pi
 
 U8 = NDArray[np.uint8]
 
@@ -62,11 +61,6 @@ class IpsResult:
     path_pixels: int  # eroded path pixels inside the sector
     marker_pixels: int  # pixels that survived the disc erosion
     marker_checked: bool  # detect_marker was requested
-
-
-def wrap_rad(angle_rad: float) -> float:
-    """The angle in [-pi, pi)."""
-    return (angle_rad + math.pi) % TWO_PI - math.pi
 
 
 def colour_coefficients(params: IpsParams) -> tuple[int, int, int, int] | None:

@@ -22,6 +22,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from companion.core.angles import wrap_rad
 from companion.core.disc_erosion import DiscErosion, kernel_rows
 from companion.core.ips import ImageProcessor, IpsResult
 from companion.core.params import CameraGeometry, TrackingParams
@@ -139,7 +140,7 @@ class PathTracker:
         on = mask[self._flat] > 0
         centre = self._prev_bearing
         if centre is not None:
-            off = np.abs((self._bearing - centre + math.pi) % (2 * math.pi) - math.pi)
+            off = np.abs(wrap_rad(self._bearing - centre))
             on &= off <= p.sector_rad / 2
         n0, e0, _ = telemetry.position_ned_m
         flown = self.path.near(n0, e0, self._r_max_px * self.m_per_px(telemetry) + p.flown_width_m)
