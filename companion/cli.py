@@ -134,8 +134,8 @@ def _run(args: argparse.Namespace) -> int:
     from companion.adapters.camera import Frame, open_camera
     from companion.adapters.links import make_link
     from companion.adapters.vehicle_link import VehicleLink
+    from companion.clock import WallClock
     from companion.flightlog import FlightLogError
-    from companion.runtime.clock import WallClock
     from companion.runtime.mission import FrameSourceLike, Mission, RuntimeParams
     from companion.runtime.outcome import ExitCode
 
@@ -164,13 +164,13 @@ def _run(args: argparse.Namespace) -> int:
     if tlog is not None:
         from companion.adapters.pymavlink_link import PymavlinkLink
 
-        link: VehicleLink = PymavlinkLink(args.connect, clock=clock.now,
+        link: VehicleLink = PymavlinkLink(args.connect, clock=clock,
                                           packet_sink=tlog.write_packet)
     else:
-        link = make_link(args.driver, args.connect, clock=clock.now)
+        link = make_link(args.driver, args.connect, clock=clock)
 
     def camera(vehicle: VehicleLink) -> tuple[FrameSourceLike, Frame]:
-        return open_camera(args.camera, vehicle, clock=clock.now,
+        return open_camera(args.camera, vehicle, clock=clock,
                            discovery_timeout_s=runtime.camera_timeout_s,
                            first_frame_timeout_s=runtime.camera_timeout_s)
 

@@ -24,7 +24,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.adapters.vehicle_link import Clock, VehicleLink
+from companion.adapters.vehicle_link import VehicleLink
+from companion.clock import Clock, WallClock
 
 log = logging.getLogger(__name__)
 
@@ -69,13 +70,19 @@ def _is_file(source: int | str) -> bool:
 
 
 class FrameSource:
-    """The newest frame of one cv2.VideoCapture source, read in a daemon thread."""
+    """The newest frame of one cv2.VideoCapture source, read in a daemon thread.
 
-    def __init__(self, source: int | str, clock: Clock = time.monotonic,
+    ``clock`` stamps each frame's arrival. The waits are on the wall clock: the capture's reads
+    block in real time, :meth:`open` and :meth:`wait_newer` wait for the reader thread, and
+    the pace of a video file and the delay before a reopen wait on the stop event, so that
+    :meth:`close` cuts them short.
+    """
+
+    def __init__(self, source: int | str, clock: Clock | None = None,
                  params: SourceParams | None = None) -> None:
         self.source = source
         self.params = params or SourceParams()
-        self._clock = clock
+        self._clock = clock or WallClock()
         self._lock = threading.Lock()
         self._new_frame = threading.Condition(self._lock)
         self._frame: Frame | None = None
@@ -176,7 +183,7 @@ class FrameSource:
                 rgb: NDArray[np.uint8] = np.asarray(cv2.cvtColor(bgr, cv2.COLOR_BGR2RGB), np.uint8)
                 seq += 1
                 with self._new_frame:
-                    self._frame = Frame(seq, self._clock(), rgb)
+                    self._frame = Frame(seq, self._clock.now(), rgb)
                     self._new_frame.notify_all()
                 self._first.set()
                 if period:
@@ -196,7 +203,7 @@ class FrameSource:
             return None
 
 
-def open_camera(spec: str | None, link: VehicleLink | None, clock: Clock = time.monotonic,
+def open_camera(spec: str | None, link: VehicleLink | None, clock: Clock | None = None,
                 params: SourceParams | None = None, discovery_timeout_s: float = 5.0,
                 first_frame_timeout_s: float = 5.0) -> tuple[FrameSource, Frame]:
     """Open ``spec`` or, when it is None, the stream the vehicle's MAVLink camera advertises."""

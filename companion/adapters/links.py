@@ -1,47 +1,18 @@
-"""Vehicle links: one interface (:class:`VehicleLink`), a pymavlink driver and a MAVSDK driver.
-
-``make_link("pymavlink", "udpin:0.0.0.0:14540")`` builds a link without opening anything;
-:meth:`VehicleLink.connect` opens it. The MAVSDK driver imports ``mavsdk`` only when chosen.
+"""Choosing a vehicle link: ``make_link("pymavlink", "udpin:0.0.0.0:14540")`` builds the
+driver's :class:`~companion.adapters.vehicle_link.VehicleLink` without opening anything;
+:meth:`~companion.adapters.vehicle_link.VehicleLink.connect` opens it. The MAVSDK driver imports
+``mavsdk`` only when chosen.
 """
 
 from __future__ import annotations
 
-import time
-
-from companion.adapters.vehicle_link import (
-    AutopilotKind,
-    Clock,
-    CommandRefused,
-    LinkError,
-    LinkLost,
-    NoHeartbeat,
-    NotReady,
-    OffboardRejected,
-    TelemetrySample,
-    VehicleInfo,
-    VehicleLink,
-)
+from companion.adapters.vehicle_link import LinkError, VehicleLink
+from companion.clock import Clock
 
 DRIVERS = ("pymavlink", "mavsdk")
 
-__all__ = [
-    "DRIVERS",
-    "AutopilotKind",
-    "Clock",
-    "CommandRefused",
-    "LinkError",
-    "LinkLost",
-    "NoHeartbeat",
-    "NotReady",
-    "OffboardRejected",
-    "TelemetrySample",
-    "VehicleInfo",
-    "VehicleLink",
-    "make_link",
-]
 
-
-def make_link(driver: str, connection: str, clock: Clock = time.monotonic) -> VehicleLink:
+def make_link(driver: str, connection: str, clock: Clock | None = None) -> VehicleLink:
     """The link for ``driver`` ("pymavlink" or "mavsdk") on ``connection``; opens nothing yet."""
     if driver == "pymavlink":
         from companion.adapters.pymavlink_link import PymavlinkLink

@@ -30,12 +30,11 @@ import logging
 import math
 import threading
 import time
-from collections import deque
 from typing import Any
 
 from companion.adapters.vehicle_link import (
+    CAMERA_COMPIDS,
     AutopilotKind,
-    Clock,
     CommandRefused,
     LinkError,
     LinkLost,
@@ -47,11 +46,12 @@ from companion.adapters.vehicle_link import (
     VehicleLink,
     yaw_deg,
 )
-from companion.core.types import Setpoint, Telemetry
+from companion.adapters.vehicle_state import LANDED_ON_GROUND, VehicleState
+from companion.clock import Clock, WallClock
+from companion.core.types import Setpoint
 
 log = logging.getLogger(__name__)
 
-CAMERA_COMPIDS = range(100, 106)  # MAV_COMP_ID_CAMERA .. CAMERA6
 TELEMETRY_RATE_HZ = 50.0  # position and attitude; as the pymavlink driver asks
 _LANDED_RATE_HZ = 5.0  # PX4's default EXTENDED_SYS_STATE rate
 
@@ -82,27 +82,20 @@ def _mavsdk_log(level: Any, message: str, file: str | None, line: int) -> bool:
 class MavsdkLink(VehicleLink):
     """A :class:`VehicleLink` over MAVSDK; opens nothing until :meth:`connect`."""
 
-    def __init__(self, connection: str, clock: Clock = time.monotonic) -> None:
+    def __init__(self, connection: str, clock: Clock | None = None) -> None:
         self.connection = connection
         self.url = mavsdk_url(connection)
-        self._clock = clock
-        self._lock = threading.Lock()
+        self._clock = clock or WallClock()
+        self._lock = threading.Lock()  # guards the state below; MAVSDK's callbacks write it
         self._sdk: Any = None
         self._system: Any = None
         self._action: Any = None
         self._offboard: Any = None
         self._telemetry: Any = None
         self._kind: AutopilotKind | None = None
-        self._position: tuple[float, ...] | None = None
-        self._position_s = 0.0
-        self._yaw_rad: float | None = None
-        self._roll_pitch_rad = (0.0, 0.0)
-        self._landed_state: int | None = None
+        self._vehicle = VehicleState()
         self._armed = False
         self._mode = "UNKNOWN"
-        self._home = False
-        self._texts: deque[tuple[float, str]] = deque(maxlen=50)
-        self._last_connected_s: float | None = None
 
     def connect(self, timeout_s: float) -> VehicleInfo:
         from mavsdk import Autopilot, ComponentType, Configuration, ConnectionResult, Mavsdk
@@ -122,7 +115,6 @@ class MavsdkLink(VehicleLink):
         self._system = system
         kind = system.autopilot_type()
         self._kind = AutopilotKind.ARDUPILOT if kind == Autopilot.ARDUPILOT else AutopilotKind.PX4
-        self._last_connected_s = self._clock()
         self._subscribe()
         sysid = int(system.get_system_id())
         log.info("MAVSDK connected to %s on %s (sysid %d)", self._kind.value, self.url, sysid)
@@ -148,18 +140,19 @@ class MavsdkLink(VehicleLink):
     def _on_position(self, pv: Any, _: Any) -> None:
         p, v = pv.position, pv.velocity
         with self._lock:
-            self._position = (p.north_m, p.east_m, p.down_m, v.north_m_s, v.east_m_s, v.down_m_s)
-            self._position_s = self._clock()
+            self._vehicle.position = (p.north_m, p.east_m, p.down_m,
+                                      v.north_m_s, v.east_m_s, v.down_m_s)
+            self._vehicle.position_s = self._clock.now()
 
     def _on_attitude(self, euler: Any, _: Any) -> None:
         with self._lock:
-            self._roll_pitch_rad = (math.radians(float(euler.roll_deg)),
-                                    math.radians(float(euler.pitch_deg)))
-            self._yaw_rad = math.radians(float(euler.yaw_deg))
+            self._vehicle.roll_pitch_rad = (math.radians(float(euler.roll_deg)),
+                                            math.radians(float(euler.pitch_deg)))
+            self._vehicle.yaw_rad = math.radians(float(euler.yaw_deg))
 
     def _on_landed(self, state: Any, _: Any) -> None:
         with self._lock:
-            self._landed_state = int(state)
+            self._vehicle.landed_state = int(state)
 
     def _on_armed(self, armed: Any, _: Any) -> None:
         with self._lock:
@@ -174,11 +167,11 @@ class MavsdkLink(VehicleLink):
 
     def _on_home(self, _home: Any, __: Any) -> None:
         with self._lock:
-            self._home = True
+            self._vehicle.home = True
 
     def _on_text(self, text: Any, _: Any) -> None:
         with self._lock:
-            self._texts.append((self._clock(), str(text.text)))
+            self._vehicle.texts.append((self._clock.now(), str(text.text)))
         log.info("autopilot says: %s", text.text)
 
     def wait_ready(self, timeout_s: float) -> None:
@@ -190,34 +183,36 @@ class MavsdkLink(VehicleLink):
                 setter(rate)
             except Exception as exc:  # the vehicle's default rates may do
                 log.warning("MAVSDK could not set a telemetry rate: %s", exc)
-        deadline = time.monotonic() + timeout_s
+        deadline = self._clock.now() + timeout_s
+        vehicle = self._vehicle
         while True:
             with self._lock:
                 missing = [what for what, ok in (
-                    ("no local position (LOCAL_POSITION_NED)", self._position is not None),
-                    ("no attitude", self._yaw_rad is not None),
-                    ("no home position", self._home)) if not ok]
+                    ("no local position (LOCAL_POSITION_NED)", vehicle.position is not None),
+                    ("no attitude", vehicle.yaw_rad is not None),
+                    ("no home position", vehicle.home)) if not ok]
             if not missing:
                 return
             self.ensure_alive()
-            if time.monotonic() >= deadline:
+            if self._clock.now() >= deadline:
                 raise NotReady(f"{self._kind.value if self._kind else 'vehicle'} on "
                                f"{self.url} not ready after {timeout_s:.0f} s: "
                                + "; ".join(missing))
-            time.sleep(0.05)
+            self._clock.sleep(0.05)
 
     def _refused(self, what: str, exc: Exception, since_s: float,
                  error: type[CommandRefused] = CommandRefused) -> CommandRefused:
-        time.sleep(0.1)  # the STATUSTEXT explaining a refusal may trail the ACK
-        texts = self.recent_statustexts(since_s=since_s - 0.05)
+        self._clock.sleep(0.1)  # the STATUSTEXT explaining a refusal may trail the ACK
+        with self._lock:
+            text = self._vehicle.text_since(since_s)
         result = getattr(getattr(exc, "result", None), "name", str(exc))
-        return error(what, result, texts[-1] if texts else None)
+        return error(what, result, text)
 
     def _do(self, what: str, call: Any, *args: Any,
             error: type[CommandRefused] = CommandRefused) -> None:
         from mavsdk import MavsdkError
 
-        since = self._clock()
+        since = self._clock.now()
         try:
             call(*args)
         except MavsdkError as exc:
@@ -261,13 +256,7 @@ class MavsdkLink(VehicleLink):
 
     def telemetry(self) -> TelemetrySample | None:
         with self._lock:
-            pos, yaw = self._position, self._yaw_rad
-            if pos is None or yaw is None:
-                return None
-            tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw,
-                            self._landed_state == 1,  # LandedState.ON_GROUND
-                            *self._roll_pitch_rad)
-            return TelemetrySample(self._position_s, tel)
+            return self._vehicle.sample(self.landed)
 
     def in_offboard(self) -> bool:
         return self._mode == "OFFBOARD"  # MAVSDK shows ArduPilot GUIDED as OFFBOARD too
@@ -278,7 +267,7 @@ class MavsdkLink(VehicleLink):
 
     @property
     def landed(self) -> bool:
-        return self._landed_state == 1
+        return self._vehicle.landed_state == LANDED_ON_GROUND
 
     @property
     def flight_mode(self) -> str:
@@ -292,16 +281,17 @@ class MavsdkLink(VehicleLink):
 
     def recent_statustexts(self, since_s: float | None = None) -> list[str]:
         with self._lock:
-            return [text for t, text in self._texts if since_s is None or t >= since_s]
+            return self._vehicle.statustexts(since_s)
 
     def video_stream_uris(self, timeout_s: float) -> list[str]:
         """The MAVLink camera protocol through MavlinkDirect (MAVSDK 4's Camera plugin does
-        not ask for VIDEO_STREAM_INFORMATION until it has a camera definition file)."""
+        not ask for VIDEO_STREAM_INFORMATION until it has a camera definition file). Waits on
+        the wall clock for MAVSDK's callback thread."""
         from mavsdk.plugins.mavlink_direct import MavlinkDirect, MavlinkMessage
 
         direct = MavlinkDirect(self._system)
         uris: list[str] = []
-        lock = threading.Event()
+        found = threading.Event()
 
         def on_info(msg: Any, _: Any) -> None:
             try:
@@ -311,14 +301,14 @@ class MavsdkLink(VehicleLink):
             if uri and uri not in uris:
                 uris.append(uri)
                 log.info("camera %d advertises stream %s", msg.component_id, uri)
-                lock.set()
+                found.set()
 
         direct.subscribe_message("VIDEO_STREAM_INFORMATION", on_info)
         sysid = int(self._system.get_system_id())
         known = [c for c in self._system.component_ids() if c in CAMERA_COMPIDS]
         order = known + [c for c in CAMERA_COMPIDS if c not in known]
         deadline, legacy = time.monotonic() + timeout_s, False
-        while not lock.is_set() and time.monotonic() < deadline:
+        while not found.is_set() and time.monotonic() < deadline:
             for compid in order:
                 command, p1 = (2504, 0) if legacy else (512, 269)  # legacy, or REQUEST_MESSAGE
                 fields = {"target_system": sysid, "target_component": compid,
@@ -330,7 +320,7 @@ class MavsdkLink(VehicleLink):
                 except Exception as exc:
                     log.debug("camera request not sent: %s", exc)
             legacy = not legacy
-            lock.wait(0.5)
+            found.wait(0.5)
         return list(uris)
 
     def close(self) -> None:

@@ -3,8 +3,8 @@
 :class:`PymavlinkConnection` opens a pymavlink connection in MAVLink 2, sends the companion's
 HEARTBEAT and, from its receive thread, keeps what the vehicle sends (heartbeat, position,
 attitude, landed state, home, COMMAND_ACKs, STATUSTEXTs, PARAM_VALUEs, camera streams) for
-:class:`~companion.adapters.pymavlink_link.PymavlinkLink`'s commands; the wire protocol is in
-that module's docstring.
+:class:`~companion.adapters.pymavlink_link.PymavlinkLink`, the vehicle link that owns it; the
+wire protocol is in that module's docstring.
 """
 
 from __future__ import annotations
@@ -23,18 +23,17 @@ from typing import Any
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from companion.adapters.mavlink_names import mode_name
 from companion.adapters.vehicle_link import (
     HEARTBEAT_TIMEOUT_S,
     AutopilotKind,
-    Clock,
     LinkError,
     LinkLost,
     NoHeartbeat,
-    TelemetrySample,
     VehicleInfo,
-    VehicleLink,
 )
-from companion.core.types import Telemetry
+from companion.adapters.vehicle_state import LANDED_ON_GROUND, VehicleState
+from companion.clock import Clock
 
 log = logging.getLogger(__name__)
 
@@ -69,7 +68,9 @@ class PymavlinkParams:
 
 
 @dataclass(frozen=True)
-class _Ack:
+class Ack:
+    """One COMMAND_ACK, numbered in arrival order from 1."""
+
     n: int
     t_s: float
     command: int
@@ -93,9 +94,9 @@ def connection_hint(connection: str) -> str:
             "SER_TELn_BAUD) and that MAVLink 2 is enabled on that port")
 
 
-def _open(connection: str, source_system: int, timeout_s: float) -> Any:
+def _open(connection: str, source_system: int, timeout_s: float, clock: Clock) -> Any:
     """A pymavlink connection switched to MAVLink 2; TCP connects are retried until the deadline."""
-    deadline_s = time.monotonic() + timeout_s
+    deadline_s = clock.now() + timeout_s
     device, baud = connection, 57600
     if "," in connection and ":" not in connection.split(",", 1)[0]:
         device, baud_text = connection.split(",", 1)
@@ -108,10 +109,10 @@ def _open(connection: str, source_system: int, timeout_s: float) -> Any:
             )
             break
         except (ConnectionRefusedError, TimeoutError) as exc:
-            if time.monotonic() >= deadline_s:
+            if clock.now() >= deadline_s:
                 raise NoHeartbeat(connection, timeout_s, f"{exc.strerror or exc}; "
                                   + connection_hint(connection)) from None
-            time.sleep(0.2)
+            clock.sleep(0.2)
         except (OSError, ValueError) as exc:
             raise LinkError(f"cannot open MAVLink connection {connection!r}: {exc}") from None
     # mavutil picks MAVLink 1 unless an environment variable says otherwise; use 2 here only.
@@ -122,55 +123,82 @@ def _open(connection: str, source_system: int, timeout_s: float) -> Any:
     return conn
 
 
-class PymavlinkConnection(VehicleLink):
-    """One vehicle over pymavlink: the connection, the receive thread and the newest state."""
+class PymavlinkConnection:
+    """One vehicle over pymavlink: the connection, the receive thread and the newest state.
 
-    def __init__(self, connection: str, params: PymavlinkParams | None = None,
-                 clock: Clock = time.monotonic,
+    The receive thread writes the state attributes under :attr:`cond` and notifies it on news;
+    readers hold :attr:`cond` too. Its waits are on the wall clock: it blocks on the socket,
+    and :meth:`connect` waits for it.
+    """
+
+    def __init__(self, connection: str, params: PymavlinkParams, clock: Clock,
                  packet_sink: Callable[[bytes], None] | None = None) -> None:
         self.connection = connection
-        self.params = params or PymavlinkParams()
+        self.params = params
         self._clock = clock
         self._packet_sink = packet_sink  # sees every packet sent and received (the .tlog)
         self._conn: Any = None
         self._send_lock = threading.Lock()
-        self._cond = threading.Condition()  # guards everything below; rx thread notifies
+        self.cond = threading.Condition()  # guards the state below; the rx thread notifies
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
-        self._t0 = clock()
-        self._kind: AutopilotKind | None = None
-        self._sysid = 0
-        self._compid = 0
-        self._base_mode = 0
-        self._custom_mode = 0
-        self._system_status = 0
-        self._heartbeat_s: float | None = None
-        self._lost_reason: str | None = None
-        self._position: tuple[float, ...] | None = None
-        self._position_s = 0.0
-        self._yaw_rad: float | None = None
-        self._roll_pitch_rad = (0.0, 0.0)
-        self._landed_state: int | None = None
-        self._home = False
-        self._texts: deque[tuple[float, str]] = deque(maxlen=50)
-        self._acks: deque[_Ack] = deque(maxlen=100)
-        self._ack_n = 0
-        self._params_seen: dict[str, float] = {}
+        self.kind: AutopilotKind | None = None  # set by the vehicle's first HEARTBEAT
+        self.sysid = 0
+        self.compid = 0
+        self.base_mode = 0
+        self.custom_mode = 0
+        self.system_status = 0
+        self.heartbeat_s: float | None = None
+        self.lost_reason: str | None = None
+        self.vehicle = VehicleState()
+        self.acks: deque[Ack] = deque(maxlen=100)
+        self.ack_count = 0
+        self.params_seen: dict[str, float] = {}  # PARAM_VALUE echoes by name
+        self.streams: dict[int, list[str]] = {}  # camera compid -> uris
+        self.camera_compids: set[int] = set()
         self._chunks: dict[tuple[int, int], dict[int, str]] = {}  # STATUSTEXT being assembled
-        self._streams: dict[int, list[str]] = {}  # camera compid -> uris
-        self._camera_compids: set[int] = set()
+
+    @property
+    def mav(self) -> Any:
+        """The MAVLink 2 encoder of the open connection (``mav.heartbeat_encode`` ...)."""
+        return self._conn.mav
+
+    @property
+    def armed(self) -> bool:
+        return bool(self.base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
+
+    @property
+    def landed(self) -> bool:
+        landed_state = self.vehicle.landed_state
+        if landed_state is not None:  # EXTENDED_SYS_STATE, when the vehicle sends it
+            return landed_state == LANDED_ON_GROUND
+        # no EXTENDED_SYS_STATE: ArduPilot's heartbeat says STANDBY on the ground
+        return bool(self.system_status == MAV.MAV_STATE_STANDBY)
+
+    @property
+    def flight_mode(self) -> str:
+        if self.kind is None:
+            return "UNKNOWN"
+        return mode_name(self.kind, self.custom_mode)
+
+    def ack_after(self, n: int, command: int, compid: int) -> Ack | None:
+        """The first ACK of ``command`` from ``compid`` (0: any) numbered after ``n``; hold
+        :attr:`cond`."""
+        return next((a for a in self.acks if a.n > n and a.command == command
+                     and (compid == 0 or a.compid == compid)), None)
 
     # -- connection and receive thread -------------------------------------------------------
 
     def connect(self, timeout_s: float) -> VehicleInfo:
+        """Open the connection, start the receive thread and wait for the vehicle's heartbeat."""
         deadline = time.monotonic() + timeout_s
-        self._conn = _open(self.connection, self.params.source_system, timeout_s)
+        self._conn = _open(self.connection, self.params.source_system, timeout_s, self._clock)
         self._thread = threading.Thread(target=self._rx_loop, name="mavlink-rx", daemon=True)
         self._thread.start()
-        with self._cond:
-            self._cond.wait_for(lambda: self._kind is not None,
-                                timeout=max(0.0, deadline - time.monotonic()))
-            kind, sysid, compid = self._kind, self._sysid, self._compid
+        with self.cond:
+            self.cond.wait_for(lambda: self.kind is not None,
+                               timeout=max(0.0, deadline - time.monotonic()))
+            kind, sysid, compid = self.kind, self.sysid, self.compid
         if kind is None:
             self.close()
             raise NoHeartbeat(self.connection, timeout_s, connection_hint(self.connection))
@@ -180,6 +208,7 @@ class PymavlinkConnection(VehicleLink):
         return VehicleInfo(kind, sysid, compid, self.connection, "pymavlink")
 
     def close(self) -> None:
+        """Stop the receive thread and close the connection. Safe to call twice."""
         self._stop.set()
         if self._thread is not None and self._thread is not threading.current_thread():
             self._thread.join(timeout=2.0)
@@ -206,7 +235,7 @@ class PymavlinkConnection(VehicleLink):
     def _rx_loop(self) -> None:
         next_heartbeat = 0.0
         while not self._stop.is_set():
-            now = time.monotonic()
+            now = self._clock.now()
             if now >= next_heartbeat:
                 self._send_heartbeat()
                 next_heartbeat = now + self.params.heartbeat_period_s
@@ -214,9 +243,9 @@ class PymavlinkConnection(VehicleLink):
                 ready, _, _ = select.select([self._conn.fd], [], [], 0.05)
                 data = self._read() if ready else b""
             except (OSError, ValueError) as exc:
-                with self._cond:
-                    self._lost_reason = f"connection failed ({exc})"
-                    self._cond.notify_all()
+                with self.cond:
+                    self.lost_reason = f"connection failed ({exc})"
+                    self.cond.notify_all()
                 log.error("MAVLink connection %s failed: %s", self.connection, exc)
                 return
             if data:
@@ -234,44 +263,44 @@ class PymavlinkConnection(VehicleLink):
         kind = msg.get_type()
         if kind == "BAD_DATA":
             return
-        src_sys, src_comp, now = msg.get_srcSystem(), msg.get_srcComponent(), self._clock()
-        with self._cond:
+        src_sys, src_comp, now = msg.get_srcSystem(), msg.get_srcComponent(), self._clock.now()
+        with self.cond:
             if kind == "HEARTBEAT":
                 self._on_heartbeat(msg, src_sys, src_comp, now)
-            if self._kind is None or src_sys != self._sysid:
+            if self.kind is None or src_sys != self.sysid:
                 return
             if kind == "VIDEO_STREAM_INFORMATION":
-                uris = self._streams.setdefault(src_comp, [])
+                uris = self.streams.setdefault(src_comp, [])
                 if msg.uri and msg.uri not in uris:
                     uris.append(msg.uri)
                     log.info("camera %d advertises stream %s", src_comp, msg.uri)
-                self._cond.notify_all()
+                self.cond.notify_all()
             elif kind == "COMMAND_ACK":
                 if msg.target_system in (0, self._conn.mav.srcSystem):
-                    self._ack_n += 1
-                    self._acks.append(_Ack(self._ack_n, now, msg.command, msg.result, src_comp))
-                    self._cond.notify_all()
+                    self.ack_count += 1
+                    self.acks.append(Ack(self.ack_count, now, msg.command, msg.result, src_comp))
+                    self.cond.notify_all()
             elif kind == "STATUSTEXT":
                 text = self._statustext(src_comp, msg)
                 if text is not None:
-                    self._texts.append((now, text))
+                    self.vehicle.texts.append((now, text))
                     log.info("autopilot says: %s", text)
-            elif src_comp != self._compid:
+            elif src_comp != self.compid:
                 return
             elif kind == "LOCAL_POSITION_NED":
-                self._position = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
-                self._position_s = now
-                self._cond.notify_all()
+                self.vehicle.position = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
+                self.vehicle.position_s = now
+                self.cond.notify_all()
             elif kind == "ATTITUDE":
-                self._roll_pitch_rad = (float(msg.roll), float(msg.pitch))
-                self._yaw_rad = float(msg.yaw)
+                self.vehicle.roll_pitch_rad = (float(msg.roll), float(msg.pitch))
+                self.vehicle.yaw_rad = float(msg.yaw)
             elif kind == "EXTENDED_SYS_STATE":
-                self._landed_state = int(msg.landed_state)
+                self.vehicle.landed_state = int(msg.landed_state)
             elif kind == "HOME_POSITION":
-                self._home = True
+                self.vehicle.home = True
             elif kind == "PARAM_VALUE":
-                self._params_seen[str(msg.param_id)] = float(msg.param_value)
-                self._cond.notify_all()
+                self.params_seen[str(msg.param_id)] = float(msg.param_value)
+                self.cond.notify_all()
 
     def _statustext(self, src_comp: int, msg: Any) -> str | None:
         """The whole text, or None while a chunked one (MAVLink 2 ``id`` != 0) is incomplete:
@@ -288,25 +317,26 @@ class PymavlinkConnection(VehicleLink):
         return "".join(parts[k] for k in sorted(parts))
 
     def _on_heartbeat(self, msg: Any, src_sys: int, src_comp: int, now: float) -> None:
-        if self._kind is None:
+        if self.kind is None:
             if msg.type in _NOT_VEHICLES or msg.autopilot not in (
                 MAV.MAV_AUTOPILOT_PX4, MAV.MAV_AUTOPILOT_ARDUPILOTMEGA
             ):
                 return
-            self._kind = (AutopilotKind.PX4 if msg.autopilot == MAV.MAV_AUTOPILOT_PX4
-                          else AutopilotKind.ARDUPILOT)
-            self._sysid, self._compid = src_sys, src_comp
-        if src_sys != self._sysid:
+            self.kind = (AutopilotKind.PX4 if msg.autopilot == MAV.MAV_AUTOPILOT_PX4
+                         else AutopilotKind.ARDUPILOT)
+            self.sysid, self.compid = src_sys, src_comp
+        if src_sys != self.sysid:
             return
         if msg.type == MAV.MAV_TYPE_CAMERA:
-            self._camera_compids.add(src_comp)
-        if src_comp != self._compid:
+            self.camera_compids.add(src_comp)
+        if src_comp != self.compid:
             return
-        self._base_mode, self._custom_mode = int(msg.base_mode), int(msg.custom_mode)
-        self._system_status, self._heartbeat_s = int(msg.system_status), now
-        self._cond.notify_all()
+        self.base_mode, self.custom_mode = int(msg.base_mode), int(msg.custom_mode)
+        self.system_status, self.heartbeat_s = int(msg.system_status), now
+        self.cond.notify_all()
 
-    def _send(self, msg: Any) -> None:
+    def send(self, msg: Any) -> None:
+        """Send one encoded message (:class:`LinkLost` once closed); a socket error is dropped."""
         conn = self._conn
         if conn is None:
             raise LinkLost(f"MAVLink connection {self.connection!r} is closed")
@@ -320,41 +350,6 @@ class PymavlinkConnection(VehicleLink):
                     self._packet_sink(msg.get_msgbuf())
 
     def _send_heartbeat(self) -> None:
-        self._send(self._conn.mav.heartbeat_encode(
+        self.send(self._conn.mav.heartbeat_encode(
             MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_AUTOPILOT_INVALID, 0, 0,
             MAV.MAV_STATE_ACTIVE))
-
-    # -- state ------------------------------------------------------------------------------
-
-    def telemetry(self) -> TelemetrySample | None:
-        with self._cond:
-            pos, yaw = self._position, self._yaw_rad
-            if pos is None or yaw is None:
-                return None
-            tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw,
-                            self.landed, *self._roll_pitch_rad)
-            return TelemetrySample(self._position_s, tel)
-
-    @property
-    def armed(self) -> bool:
-        return bool(self._base_mode & MAV.MAV_MODE_FLAG_SAFETY_ARMED)
-
-    @property
-    def landed(self) -> bool:
-        if self._landed_state is not None:  # EXTENDED_SYS_STATE, when the vehicle sends it
-            return bool(self._landed_state == MAV.MAV_LANDED_STATE_ON_GROUND)
-        # no EXTENDED_SYS_STATE: ArduPilot's heartbeat says STANDBY on the ground
-        return bool(self._system_status == MAV.MAV_STATE_STANDBY)
-
-    def ensure_alive(self) -> None:
-        with self._cond:
-            reason, last = self._lost_reason, self._heartbeat_s
-        if reason is not None:
-            raise LinkLost(f"MAVLink link {self.connection!r} lost: {reason}")
-        if last is not None and self._clock() - last > self.params.heartbeat_timeout_s:
-            raise LinkLost(f"no heartbeat from the vehicle on {self.connection!r} for "
-                           f"{self._clock() - last:.1f} s")
-
-    def recent_statustexts(self, since_s: float | None = None) -> list[str]:
-        with self._cond:
-            return [text for t, text in self._texts if since_s is None or t >= since_s]

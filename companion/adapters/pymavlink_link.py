@@ -30,8 +30,10 @@ Wire protocol (what this driver sends and expects):
   to compids 100..105 (those seen with a CAMERA heartbeat first), then the legacy 521 and 2504;
   the ``uri`` fields of the VIDEO_STREAM_INFORMATION replies are the answer.
 
-The connection, its receive thread and the state it keeps are
-:mod:`companion.adapters.pymavlink_connection`'s; the commands and modes are here.
+A :class:`PymavlinkLink` owns a
+:class:`~companion.adapters.pymavlink_connection.PymavlinkConnection` (the connection, its
+receive thread and the state it keeps); the commands and modes are here. Waits for the
+vehicle's answers are on the wall clock (the receive thread wakes them).
 """
 
 from __future__ import annotations
@@ -39,79 +41,71 @@ from __future__ import annotations
 import logging
 import math
 import time
+from collections.abc import Callable
 
-from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection
+from companion.adapters.mavlink_names import PX4_AUTO, command_name, result_name
+from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection, PymavlinkParams
 from companion.adapters.vehicle_link import (
+    CAMERA_COMPIDS,
     AutopilotKind,
     CommandRefused,
+    LinkLost,
     NotReady,
     OffboardRejected,
+    TelemetrySample,
+    VehicleInfo,
+    VehicleLink,
 )
+from companion.clock import Clock, WallClock
 from companion.core.types import Setpoint
 
 log = logging.getLogger(__name__)
 
 POSITION_YAW_MASK = 0x09F8  # MAVLINK.md: position + yaw, what MAVSDK sends
-CAMERA_COMPIDS = range(100, 106)  # MAV_COMP_ID_CAMERA .. CAMERA6
 _PX4_OFFBOARD = 6  # PX4 main mode
-_PX4_AUTO = 4
 _PX4_SUB_LOITER, _PX4_SUB_LAND = 3, 6
 _AP_GUIDED, _AP_LOITER, _AP_LAND = 4, 5, 9
-_PX4_MAIN = {1: "MANUAL", 2: "ALTCTL", 3: "POSCTL", 4: "AUTO", 5: "ACRO", 6: "OFFBOARD",
-             7: "STABILIZED", 8: "RATTITUDE"}
-_PX4_AUTO_SUB = {1: "READY", 2: "TAKEOFF", 3: "LOITER", 4: "MISSION", 5: "RTL", 6: "LAND",
-                 8: "FOLLOW_TARGET", 9: "PRECLAND"}
-_AP_COPTER = {0: "STABILIZE", 1: "ACRO", 2: "ALT_HOLD", 3: "AUTO", 4: "GUIDED", 5: "LOITER",
-              6: "RTL", 7: "CIRCLE", 9: "LAND", 11: "DRIFT", 13: "SPORT", 15: "AUTOTUNE",
-              16: "POSHOLD", 17: "BRAKE", 18: "THROW", 20: "GUIDED_NOGPS", 21: "SMART_RTL"}
 _NO_HOME = "no HOME_POSITION (home not set)"
 
 
-def mode_name(kind: AutopilotKind, custom_mode: int) -> str:
-    """Human name of a HEARTBEAT ``custom_mode`` (e.g. "AUTO.LOITER", "GUIDED")."""
-    if kind is AutopilotKind.ARDUPILOT:
-        return _AP_COPTER.get(custom_mode, f"MODE{custom_mode}")
-    main, sub = (custom_mode >> 16) & 0xFF, (custom_mode >> 24) & 0xFF
-    name = _PX4_MAIN.get(main, f"MAIN{main}")
-    if main == _PX4_AUTO:
-        name += "." + _PX4_AUTO_SUB.get(sub, f"SUB{sub}")
-    return name
-
-
-def result_name(result: int) -> str:
-    """MAV_RESULT name (e.g. "TEMPORARILY_REJECTED")."""
-    entry = MAV.enums["MAV_RESULT"].get(result)
-    return entry.name.removeprefix("MAV_RESULT_") if entry else f"RESULT {result}"
-
-
-def command_name(command: int) -> str:
-    entry = MAV.enums["MAV_CMD"].get(command)
-    return entry.name.removeprefix("MAV_CMD_") if entry else f"COMMAND {command}"
-
-
-class PymavlinkLink(PymavlinkConnection):
+class PymavlinkLink(VehicleLink):
     """A :class:`VehicleLink` over pymavlink; opens nothing until :meth:`connect`."""
+
+    def __init__(self, connection: str, params: PymavlinkParams | None = None,
+                 clock: Clock | None = None,
+                 packet_sink: Callable[[bytes], None] | None = None) -> None:
+        self.connection = connection
+        self.params = params or PymavlinkParams()
+        self._clock = clock or WallClock()
+        self._mavlink = PymavlinkConnection(connection, self.params, self._clock, packet_sink)
+        self._t0 = self._clock.now()  # the companion's boot, for time_boot_ms
+
+    def connect(self, timeout_s: float) -> VehicleInfo:
+        return self._mavlink.connect(timeout_s)
+
+    def close(self) -> None:
+        self._mavlink.close()
 
     # -- commands ---------------------------------------------------------------------------
 
     def _command(self, command: int, *params: float, compid: int | None = None,
                  wait: bool = True, check: bool = True) -> int | None:
         """COMMAND_LONG with ACK wait and resends; the MAV_RESULT, or None without an ACK."""
-        p = [*params, *([0.0] * (7 - len(params)))]
-        target = self._compid if compid is None else compid
-        with self._cond:
-            first_n = self._ack_n
-        sent_s = self._clock()
+        mavlink = self._mavlink
+        padded = [*params, *([0.0] * (7 - len(params)))]
+        target = mavlink.compid if compid is None else compid
+        with mavlink.cond:
+            first_n = mavlink.ack_count
+        sent_s = self._clock.now()
         for attempt in range(self.params.command_retries + 1 if wait else 1):
-            self._send(self._conn.mav.command_long_encode(
-                self._sysid, target, command, attempt, *p))
+            mavlink.send(mavlink.mav.command_long_encode(
+                mavlink.sysid, target, command, attempt, *padded))
             if not wait:
                 return None
             deadline = time.monotonic() + self.params.ack_timeout_s
             while True:
-                with self._cond:
-                    ack = next((a for a in self._acks if a.n > first_n and a.command == command
-                                and (target == 0 or a.compid == target)), None)
+                with mavlink.cond:
+                    ack = mavlink.ack_after(first_n, command, target)
                     if ack is None or ack.result == MAV.MAV_RESULT_IN_PROGRESS:
                         if ack is not None:
                             first_n = ack.n
@@ -119,11 +113,11 @@ class PymavlinkLink(PymavlinkConnection):
                         left = deadline - time.monotonic()
                         if left <= 0:
                             break
-                        self._cond.wait(timeout=left)
+                        mavlink.cond.wait(timeout=left)
                         continue
                 if ack.result == MAV.MAV_RESULT_ACCEPTED or not check:
                     return ack.result
-                time.sleep(0.1)  # the STATUSTEXT explaining a refusal may trail the ACK
+                self._clock.sleep(0.1)  # the STATUSTEXT explaining a refusal may trail the ACK
                 raise CommandRefused(command_name(command), result_name(ack.result),
                                      self._text_since(sent_s))
         if check:
@@ -133,8 +127,8 @@ class PymavlinkLink(PymavlinkConnection):
         return None
 
     def _text_since(self, t_s: float) -> str | None:
-        texts = self.recent_statustexts(since_s=t_s - 0.05)
-        return texts[-1] if texts else None
+        with self._mavlink.cond:
+            return self._mavlink.vehicle.text_since(t_s)
 
     def _set_mode(self, main_or_mode: int, sub: int = 0, *, what: str,
                   error: type[CommandRefused] = CommandRefused) -> None:
@@ -144,16 +138,17 @@ class PymavlinkLink(PymavlinkConnection):
                           main_or_mode, sub)
         except CommandRefused as exc:
             raise error(f"DO_SET_MODE {what}", exc.result, exc.statustext) from None
-        px4 = self._kind is AutopilotKind.PX4
+        mavlink = self._mavlink
+        px4 = mavlink.kind is AutopilotKind.PX4
 
         def shown() -> bool:
-            cm = self._custom_mode
+            mode = mavlink.custom_mode
             if px4:
-                return (cm >> 16) & 0xFF == main_or_mode and (sub == 0 or cm >> 24 == sub)
-            return cm == main_or_mode
+                return (mode >> 16) & 0xFF == main_or_mode and (sub == 0 or mode >> 24 == sub)
+            return mode == main_or_mode
 
-        with self._cond:
-            ok = self._cond.wait_for(shown, timeout=self.params.mode_confirm_s)
+        with mavlink.cond:
+            ok = mavlink.cond.wait_for(shown, timeout=self.params.mode_confirm_s)
             now_mode = self.flight_mode
         if not ok:
             raise error(f"DO_SET_MODE {what}", f"accepted, but the heartbeat still shows "
@@ -161,26 +156,28 @@ class PymavlinkLink(PymavlinkConnection):
         log.info("mode %s", what)
 
     def _request_streams(self) -> None:
-        p = self.params
-        for msg_id, rate in ((MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, p.position_rate_hz),
-                             (MAV.MAVLINK_MSG_ID_ATTITUDE, p.attitude_rate_hz),
-                             (MAV.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, p.extended_state_rate_hz),
+        params = self.params
+        for msg_id, rate in ((MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, params.position_rate_hz),
+                             (MAV.MAVLINK_MSG_ID_ATTITUDE, params.attitude_rate_hz),
+                             (MAV.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
+                              params.extended_state_rate_hz),
                              (MAV.MAVLINK_MSG_ID_HEARTBEAT, 1.0)):
             self._command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / rate, wait=False)
 
     def wait_ready(self, timeout_s: float) -> None:
         """Position, attitude and home; ArduPilot may set home only at arming, so after
         ``ardupilot_home_wait_s`` with everything else it flies without having seen it."""
+        mavlink = self._mavlink
         self._request_streams()
         start = time.monotonic()
         deadline, next_ask = start + timeout_s, start
         while True:
-            with self._cond:
+            with mavlink.cond:
                 missing = self._missing()
             if not missing:
                 return
             now = time.monotonic()
-            if (missing == [_NO_HOME] and self._kind is AutopilotKind.ARDUPILOT
+            if (missing == [_NO_HOME] and mavlink.kind is AutopilotKind.ARDUPILOT
                     and now - start >= self.params.ardupilot_home_wait_s):
                 log.warning("ArduPilot sent no HOME_POSITION: flying without (it sets home "
                             "when it arms)")
@@ -190,42 +187,48 @@ class PymavlinkLink(PymavlinkConnection):
                 raise NotReady(f"{self._kind_name()} on {self.connection!r} not ready after "
                                f"{timeout_s:.0f} s: {'; '.join(missing)}")
             if now >= next_ask:  # ask again every second: requests travel on lossy links
-                if not self._home:
+                if not mavlink.vehicle.home:
                     self._command(MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAVLINK_MSG_ID_HOME_POSITION,
                                   wait=False)
                     self._command(MAV.MAV_CMD_GET_HOME_POSITION, wait=False)  # older stacks
-                if now > start and (self._position is None or self._yaw_rad is None):
+                if now > start and (mavlink.vehicle.position is None
+                                    or mavlink.vehicle.yaw_rad is None):
                     self._request_streams()
                 next_ask = now + 1.0
-            with self._cond:
-                self._cond.wait(timeout=0.1)
+            with mavlink.cond:
+                mavlink.cond.wait(timeout=0.1)
 
     def _missing(self) -> list[str]:
+        vehicle = self._mavlink.vehicle
         missing = []
-        if self._position is None:
+        if vehicle.position is None:
             missing.append("no LOCAL_POSITION_NED (no local position estimate, or not streamed)")
-        if self._yaw_rad is None:
+        if vehicle.yaw_rad is None:
             missing.append("no ATTITUDE")
-        if not self._home:
+        if not vehicle.home:
             missing.append(_NO_HOME)
         return missing
 
     def _kind_name(self) -> str:
-        return self._kind.value if self._kind else "vehicle"
+        kind = self._mavlink.kind
+        return kind.value if kind else "vehicle"
 
     def arm(self) -> None:
-        if self._kind is AutopilotKind.ARDUPILOT and self._custom_mode != _AP_GUIDED:
+        mavlink = self._mavlink
+        if mavlink.kind is AutopilotKind.ARDUPILOT and mavlink.custom_mode != _AP_GUIDED:
             self._set_mode(_AP_GUIDED, what="GUIDED")  # ArduPilot takes off only in GUIDED
         self._command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
-        with self._cond:
-            ok = self._cond.wait_for(lambda: self.armed, timeout=self.params.mode_confirm_s)
+        with mavlink.cond:
+            ok = mavlink.cond.wait_for(lambda: mavlink.armed,
+                                       timeout=self.params.mode_confirm_s)
         if not ok:
             raise CommandRefused("COMPONENT_ARM_DISARM", "accepted, but the heartbeat never "
-                                 "showed the vehicle armed", self._text_since(self._clock() - 3))
+                                 "showed the vehicle armed",
+                                 self._text_since(self._clock.now() - 3))
         log.info("armed")
 
     def takeoff(self, altitude_m: float) -> None:
-        if self._kind is AutopilotKind.PX4:
+        if self._mavlink.kind is AutopilotKind.PX4:
             self._set_param("MIS_TAKEOFF_ALT", altitude_m)
             nan = math.nan
             self._command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan)
@@ -235,15 +238,16 @@ class PymavlinkLink(PymavlinkConnection):
 
     def _set_param(self, name: str, value: float) -> None:
         """PARAM_SET, confirmed by the PARAM_VALUE echo; a warning (not an error) if unanswered."""
+        mavlink = self._mavlink
         for _ in range(self.params.command_retries + 1):
-            with self._cond:
-                self._params_seen.pop(name, None)
-            self._send(self._conn.mav.param_set_encode(
-                self._sysid, self._compid, name.encode(), value, MAV.MAV_PARAM_TYPE_REAL32))
-            with self._cond:
-                if self._cond.wait_for(lambda: name in self._params_seen,
-                                       timeout=self.params.ack_timeout_s):
-                    got = self._params_seen[name]
+            with mavlink.cond:
+                mavlink.params_seen.pop(name, None)
+            mavlink.send(mavlink.mav.param_set_encode(
+                mavlink.sysid, mavlink.compid, name.encode(), value, MAV.MAV_PARAM_TYPE_REAL32))
+            with mavlink.cond:
+                if mavlink.cond.wait_for(lambda: name in mavlink.params_seen,
+                                         timeout=self.params.ack_timeout_s):
+                    got = mavlink.params_seen[name]
                     if abs(got - value) > 1e-3:
                         log.warning("%s is %.3f, not %.3f: the vehicle kept its value",
                                     name, got, value)
@@ -251,20 +255,21 @@ class PymavlinkLink(PymavlinkConnection):
         log.warning("no PARAM_VALUE for %s: the take-off altitude is the vehicle's own", name)
 
     def start_offboard(self) -> None:
-        if self._kind is AutopilotKind.PX4:
+        if self._mavlink.kind is AutopilotKind.PX4:
             self._set_mode(_PX4_OFFBOARD, what="OFFBOARD", error=OffboardRejected)
-        elif self._custom_mode != _AP_GUIDED:
+        elif self._mavlink.custom_mode != _AP_GUIDED:
             self._set_mode(_AP_GUIDED, what="GUIDED", error=OffboardRejected)
 
     def send_setpoint(self, setpoint: Setpoint) -> None:
-        boot_ms = int((self._clock() - self._t0) * 1000) & 0xFFFFFFFF
-        self._send(self._conn.mav.set_position_target_local_ned_encode(
-            boot_ms, self._sysid, self._compid, MAV.MAV_FRAME_LOCAL_NED, POSITION_YAW_MASK,
+        mavlink = self._mavlink
+        boot_ms = int((self._clock.now() - self._t0) * 1000) & 0xFFFFFFFF
+        mavlink.send(mavlink.mav.set_position_target_local_ned_encode(
+            boot_ms, mavlink.sysid, mavlink.compid, MAV.MAV_FRAME_LOCAL_NED, POSITION_YAW_MASK,
             setpoint.north_m, setpoint.east_m, setpoint.down_m, 0, 0, 0, 0, 0, 0,
             setpoint.yaw_rad, 0))
 
     def land(self) -> None:
-        if self._kind is AutopilotKind.ARDUPILOT:
+        if self._mavlink.kind is AutopilotKind.ARDUPILOT:
             self._set_mode(_AP_LAND, what="LAND")
             return
         try:
@@ -272,41 +277,68 @@ class PymavlinkLink(PymavlinkConnection):
             self._command(MAV.MAV_CMD_NAV_LAND, 0, 0, 0, nan, nan, nan, nan)
         except CommandRefused as exc:
             log.warning("%s; trying mode AUTO.LAND", exc)
-            self._set_mode(_PX4_AUTO, _PX4_SUB_LAND, what="AUTO.LAND")
+            self._set_mode(PX4_AUTO, _PX4_SUB_LAND, what="AUTO.LAND")
         log.info("landing")
 
     def hold(self) -> None:
-        if self._kind is AutopilotKind.ARDUPILOT:
+        if self._mavlink.kind is AutopilotKind.ARDUPILOT:
             self._set_mode(_AP_LOITER, what="LOITER")
         else:
-            self._set_mode(_PX4_AUTO, _PX4_SUB_LOITER, what="AUTO.LOITER")
+            self._set_mode(PX4_AUTO, _PX4_SUB_LOITER, what="AUTO.LOITER")
 
     def disarm(self) -> None:
         self._command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 0)
 
     # -- state ------------------------------------------------------------------------------
 
+    def telemetry(self) -> TelemetrySample | None:
+        mavlink = self._mavlink
+        with mavlink.cond:
+            return mavlink.vehicle.sample(mavlink.landed)
+
     def in_offboard(self) -> bool:
-        if self._kind is AutopilotKind.ARDUPILOT:
-            return self._custom_mode == _AP_GUIDED
-        return (self._custom_mode >> 16) & 0xFF == _PX4_OFFBOARD
+        mode = self._mavlink.custom_mode
+        if self._mavlink.kind is AutopilotKind.ARDUPILOT:
+            return mode == _AP_GUIDED
+        return (mode >> 16) & 0xFF == _PX4_OFFBOARD
+
+    @property
+    def armed(self) -> bool:
+        return self._mavlink.armed
+
+    @property
+    def landed(self) -> bool:
+        return self._mavlink.landed
 
     @property
     def flight_mode(self) -> str:
-        if self._kind is None:
-            return "UNKNOWN"
-        return mode_name(self._kind, self._custom_mode)
+        return self._mavlink.flight_mode
+
+    def ensure_alive(self) -> None:
+        mavlink = self._mavlink
+        with mavlink.cond:
+            reason, last = mavlink.lost_reason, mavlink.heartbeat_s
+        if reason is not None:
+            raise LinkLost(f"MAVLink link {self.connection!r} lost: {reason}")
+        if last is not None and self._clock.now() - last > self.params.heartbeat_timeout_s:
+            raise LinkLost(f"no heartbeat from the vehicle on {self.connection!r} for "
+                           f"{self._clock.now() - last:.1f} s")
+
+    def recent_statustexts(self, since_s: float | None = None) -> list[str]:
+        with self._mavlink.cond:
+            return self._mavlink.vehicle.statustexts(since_s)
 
     def video_stream_uris(self, timeout_s: float) -> list[str]:
+        mavlink = self._mavlink
         deadline = time.monotonic() + timeout_s
-        with self._cond:
-            seen = sorted(self._camera_compids)
+        with mavlink.cond:
+            seen = sorted(mavlink.camera_compids)
         order = seen + [c for c in CAMERA_COMPIDS if c not in seen]
         legacy = False
         next_ask = 0.0
         while True:
-            with self._cond:
-                found = [u for c in order for u in self._streams.get(c, [])]
+            with mavlink.cond:
+                found = [uri for c in order for uri in mavlink.streams.get(c, [])]
             if found:
                 return found
             now = time.monotonic()
@@ -328,6 +360,5 @@ class PymavlinkLink(PymavlinkConnection):
                                       compid=compid, wait=False)
                 legacy = not legacy
                 next_ask = now + 0.5
-            with self._cond:
-                self._cond.wait(timeout=0.1)
-
+            with mavlink.cond:
+                mavlink.cond.wait(timeout=0.1)

@@ -20,14 +20,12 @@ from __future__ import annotations
 import enum
 import math
 from abc import ABC, abstractmethod
-from collections.abc import Callable
 from dataclasses import dataclass
 
 from companion.core.types import Setpoint, Telemetry
 
-Clock = Callable[[], float]  # seconds, monotonic; the runtime's clock, shared by its parts
-
 HEARTBEAT_TIMEOUT_S = 3.0  # MAVSDK and QGroundControl drop a link after 3 s without heartbeat
+CAMERA_COMPIDS = range(100, 106)  # MAV_COMP_ID_CAMERA .. CAMERA6: asked for video streams
 
 
 class AutopilotKind(enum.Enum):
@@ -92,11 +90,6 @@ class OffboardRejected(CommandRefused):
 
 class LinkLost(LinkError):  # noqa: N818 (the contract's names)
     """The vehicle's heartbeat stopped for longer than the link timeout."""
-
-
-def statustext_hint(texts: list[str]) -> str | None:
-    """The autopilot's newest message, for an error's ``statustext``."""
-    return texts[-1] if texts else None
 
 
 def yaw_deg(yaw_rad: float) -> float:

@@ -18,5 +18,5 @@ to the .tlog beside it through the link (see ``companion.cli``).
 :mod:`~companion.runtime.flight` is its loop from take-off to the ground,
 :mod:`~companion.runtime.setpoint_streamer` the setpoint stream's thread,
 :mod:`~companion.runtime.outcome` how it ends (the exit codes), and
-:mod:`~companion.runtime.clock` the clock they share.
+:mod:`companion.clock` the clock they share.
 """

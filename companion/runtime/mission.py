@@ -21,10 +21,10 @@ from companion.adapters.vehicle_link import (
     NotReady,
     VehicleLink,
 )
+from companion.clock import Clock, WallClock
 from companion.core.params import PilotParams
 from companion.core.types import Decision, MissionState, Telemetry
 from companion.flightlog import FlightRecorder, RecorderLogHandler, RecordingPilot
-from companion.runtime.clock import Clock, WallClock
 from companion.runtime.flight import Flight
 from companion.runtime.outcome import ExitCode, Outcome
 from companion.runtime.setpoint_streamer import SetpointStreamer

@@ -8,8 +8,8 @@ import threading
 import numpy as np
 
 from companion.adapters.vehicle_link import LinkError, VehicleLink
+from companion.clock import Clock
 from companion.core.types import Setpoint
-from companion.runtime.clock import Clock
 
 log = logging.getLogger(__name__)
 
@@ -76,10 +76,10 @@ class SetpointStreamer:
         last_s: float | None = None
         while not self._stop.is_set():
             with self._lock:
-                sp = self._setpoint
+                setpoint = self._setpoint
             now = self._clock.now()
-            if sp is not None:
-                self._send(sp)
+            if setpoint is not None:
+                self._send(setpoint)
                 self.sent += 1
                 if self.first_sent_s is None:
                     self.first_sent_s = now
@@ -92,12 +92,12 @@ class SetpointStreamer:
             self._clock.sleep(next_s - self._clock.now())
 
     def stats(self) -> dict[str, float | int | None]:
-        iv = self.intervals_s
+        intervals = self.intervals_s
         return {
             "setpoints_sent": self.sent,
-            "setpoint_interval_mean_s": float(np.mean(iv)) if iv else None,
-            "setpoint_interval_std_s": float(np.std(iv)) if iv else None,
-            "setpoint_interval_max_s": max(iv) if iv else None,
+            "setpoint_interval_mean_s": float(np.mean(intervals)) if intervals else None,
+            "setpoint_interval_std_s": float(np.std(intervals)) if intervals else None,
+            "setpoint_interval_max_s": max(intervals) if intervals else None,
             "frame_to_setpoint_median_s": _percentile(self.latencies_s, 50),
             "frame_to_setpoint_p99_s": _percentile(self.latencies_s, 99),
         }

@@ -16,8 +16,9 @@ from typing import Any
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav2
 
+from companion.adapters.mavlink_names import mode_name
 from companion.adapters.pymavlink_connection import PymavlinkParams
-from companion.adapters.pymavlink_link import PymavlinkLink, mode_name
+from companion.adapters.pymavlink_link import PymavlinkLink
 from companion.adapters.vehicle_link import (
     AutopilotKind,
     CommandRefused,

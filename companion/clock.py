@@ -1,4 +1,9 @@
-"""The mission's clock: monotonic seconds and a way to wait."""
+"""The companion's clock: monotonic seconds and a way to wait.
+
+One clock is shared by the runtime, the vehicle links and the camera sources: their timestamps
+are its readings, and their timed pauses are its :meth:`Clock.sleep`. The wall clock in
+flight; a stepped clock in tests.
+"""
 
 from __future__ import annotations
 
@@ -7,7 +12,7 @@ from typing import Protocol
 
 
 class Clock(Protocol):
-    """Monotonic seconds and a way to wait; the wall clock in flight, a fast one in tests."""
+    """Monotonic seconds and a way to wait."""
 
     def now(self) -> float: ...
 

@@ -1,0 +1,43 @@
+"""What a driver keeps of the vehicle's telemetry, written by its receive thread under its lock."""
+
+from __future__ import annotations
+
+from collections import deque
+from dataclasses import dataclass, field
+
+from companion.adapters.vehicle_link import TelemetrySample
+from companion.core.types import Telemetry
+
+LANDED_ON_GROUND = 1  # MAV_LANDED_STATE_ON_GROUND; MAVSDK's LandedState.ON_GROUND too
+
+
+@dataclass
+class VehicleState:
+    """The newest position, attitude, landed state and home, and the autopilot's messages."""
+
+    position: tuple[float, ...] | None = None  # north, east, down (m), then velocity (m/s)
+    position_s: float = 0.0  # when the position arrived (link clock)
+    yaw_rad: float | None = None
+    roll_pitch_rad: tuple[float, float] = (0.0, 0.0)
+    landed_state: int | None = None  # MAV_LANDED_STATE, once the vehicle has sent one
+    home: bool = False
+    texts: deque[tuple[float, str]] = field(default_factory=lambda: deque(maxlen=50))
+
+    def sample(self, landed: bool) -> TelemetrySample | None:
+        """The telemetry (``landed`` as the driver judges it); None until position and yaw."""
+        pos, yaw = self.position, self.yaw_rad
+        if pos is None or yaw is None:
+            return None
+        tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw, landed,
+                        *self.roll_pitch_rad)
+        return TelemetrySample(self.position_s, tel)
+
+    def statustexts(self, since_s: float | None = None) -> list[str]:
+        """The STATUSTEXTs (oldest first), those that arrived at or after ``since_s`` if given."""
+        return [text for t, text in self.texts if since_s is None or t >= since_s]
+
+    def text_since(self, t_s: float) -> str | None:
+        """The newest STATUSTEXT since a command sent at ``t_s`` (50 ms of slack), for the
+        ``statustext`` of its refusal."""
+        texts = self.statustexts(t_s - 0.05)
+        return texts[-1] if texts else None
