@@ -27,7 +27,7 @@ from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, paper_alp
 if TYPE_CHECKING:
     from companion.core.params import PilotParams
     from companion.flightlog import FlightRecorder, TlogWriter
-    from companion.runtime.mission import RuntimeParams
+    from companion.runtime.params import RuntimeParams
 
 DEFAULT_CONNECT = "udpin:0.0.0.0:14540"  # where PX4 SITL's (and simbridge's) offboard link sends
 
@@ -136,8 +136,10 @@ def _run(args: argparse.Namespace) -> int:
     from companion.adapters.vehicle_link import VehicleLink
     from companion.clock import WallClock
     from companion.flightlog import FlightLogError
-    from companion.runtime.mission import FrameSourceLike, Mission, RuntimeParams
+    from companion.runtime.context import FrameSourceLike
+    from companion.runtime.mission import Mission
     from companion.runtime.outcome import ExitCode
+    from companion.runtime.params import RuntimeParams
 
     try:
         params = preset(args.preset)

@@ -10,7 +10,6 @@ import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
-from typing import Generic, Protocol, TypeVar
 
 import cv2
 import numpy as np
@@ -19,27 +18,14 @@ from numpy.typing import NDArray
 from companion import __version__
 from companion.core.ips import IpsResult
 from companion.core.params import PilotParams
+from companion.core.pilot import CorePilot
 from companion.core.types import Decision, MissionState, Telemetry
 from companion.flightlog import schema as s
 from companion.flightlog.writer import FlightLogError, FlightRecorder
 
 log = logging.getLogger(__name__)
 
-R = TypeVar("R", covariant=True)
-
-
-class _CorePilot(Protocol[R]):
-    """:class:`companion.core.pilot.Pilot`'s calls (``on_frame`` returns an IpsResult)."""
-
-    @property
-    def state(self) -> MissionState: ...
-
-    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> R: ...
-
-    def step(self, t_s: float, telemetry: Telemetry) -> Decision: ...
-
-
-class RecordingPilot(Generic[R]):
+class RecordingPilot:
     """A pilot that records every call into ``recorder`` and forwards it to ``pilot``.
 
     The record is the exact call sequence the core saw, which is what replay re-drives:
@@ -50,7 +36,7 @@ class RecordingPilot(Generic[R]):
     time to the MCAP log time (nanoseconds since the Unix epoch).
     """
 
-    def __init__(self, pilot: _CorePilot[R], recorder: FlightRecorder, params: PilotParams,
+    def __init__(self, pilot: CorePilot, recorder: FlightRecorder, params: PilotParams,
                  width_px: int, height_px: int, *, frame_time: str = "arrival",
                  latency_s: float = 0.0, time_ns: Callable[[float], int] | None = None,
                  preset: str | None = None) -> None:
@@ -73,7 +59,7 @@ class RecordingPilot(Generic[R]):
     def state(self) -> MissionState:
         return self.pilot.state
 
-    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> R:
+    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult:
         if not _recordable(frame_rgb):  # the IPS rejects it before any state changes
             return self.pilot.on_frame(t_s, frame_rgb)
         call, self._call = self._call, self._call + 1
@@ -86,8 +72,7 @@ class RecordingPilot(Generic[R]):
         except ValueError as exc:  # FrameError: recorded, so the replay expects it too
             self.recorder.ips(call, t_s, s.ips_error_json(str(exc)), time_ns)
             raise
-        if isinstance(result, IpsResult):
-            self.recorder.ips(call, t_s, s.ips_to_json(result), time_ns)
+        self.recorder.ips(call, t_s, s.ips_to_json(result), time_ns)
         return result
 
     def step(self, t_s: float, telemetry: Telemetry) -> Decision:

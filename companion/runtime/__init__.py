@@ -16,7 +16,8 @@ to the .tlog beside it through the link (see ``companion.cli``).
 
 :mod:`~companion.runtime.mission` sets the mission up and runs it,
 :mod:`~companion.runtime.flight` is its loop from take-off to the ground,
+:mod:`~companion.runtime.context` what the set-up hands the loop,
 :mod:`~companion.runtime.setpoint_streamer` the setpoint stream's thread,
 :mod:`~companion.runtime.outcome` how it ends (the exit codes), and
-:mod:`companion.clock` the clock they share.
+:mod:`~companion.runtime.params` its timing. They wait on :mod:`companion.clock`.
 """

@@ -4,14 +4,11 @@ from __future__ import annotations
 
 import enum
 import logging
-from typing import TYPE_CHECKING
 
 from companion.adapters.vehicle_link import CommandRefused, LinkError, LinkLost, OffboardRejected
 from companion.core.types import Decision, MissionState, Setpoint, Telemetry
+from companion.runtime.context import FlightContext
 from companion.runtime.outcome import ExitCode, Outcome
-
-if TYPE_CHECKING:
-    from companion.runtime.mission import Mission, PilotLike
 
 log = logging.getLogger(__name__)
 
@@ -28,19 +25,22 @@ class _Phase(enum.Enum):
 class Flight:
     """The loop from take-off to the ground; one per mission."""
 
-    def __init__(self, mission: Mission, pilot: PilotLike) -> None:
-        self.m = mission
-        self.pilot = pilot
-        self.link = mission.link
-        self.rt = mission.rt
-        self.clock = mission.clock
-        self.t0 = mission._takeoff_s or self.clock.now()
+    def __init__(self, context: FlightContext) -> None:
+        self.link = context.link
+        self.pilot = context.pilot
+        self.source = context.source
+        self.streamer = context.streamer
+        self.clock = context.clock
+        self.params = context.params
+        self.runtime = context.runtime
+        self.status = context.status
+        self.takeoff_s = context.takeoff_s
         self.phase = _Phase.TAKING_OFF
-        self.phase_s = self.t0
+        self.phase_start_s = self.takeoff_s
         self.last_seq = 0
         self.last_frame_s: float | None = None
         self.seen_interrupts = 0
-        self.pending: tuple[ExitCode, str] | None = None
+        self.landing_for: tuple[ExitCode, str] | None = None  # why the landing was commanded
         self.landed_since: float | None = None
         self.touchdown: tuple[float, float, float] | None = None  # t, north, east
         self.land_retry_s: float | None = None
@@ -50,7 +50,7 @@ class Flight:
 
     def fly(self) -> Outcome:
         """Tick every planner period, and at once when a frame arrives (off the schedule)."""
-        period = self.m.params.planner.period_s
+        period = self.params.planner.period_s
         next_s = self.clock.now()
         on_frame = False
         while True:
@@ -67,100 +67,100 @@ class Flight:
     def _wait(self, seconds: float) -> bool:
         """Sleep ``seconds``, or less if a new frame arrives first (then True). A late tick
         (``seconds`` <= 0) is a scheduled one, even with a frame waiting."""
-        source = self.m._source
-        if source is None:
-            self.clock.sleep(seconds)
-            return False
-        return source.wait_newer(self.last_seq, seconds) and seconds > 0
+        return self.source.wait_newer(self.last_seq, seconds) and seconds > 0
 
     def _outcome(self, code: ExitCode, message: str) -> Outcome:
-        t = self.touchdown
-        return self.m._outcome(code, message, touchdown_ne_m=(t[1], t[2]) if t else None,
-                               mission_time_s=(t[0] - self.t0) if t else None)
+        if self.touchdown is None:
+            return self.status.outcome(code, message)
+        touchdown_s, north, east = self.touchdown
+        return self.status.outcome(code, message, touchdown_ne_m=(north, east),
+                                   mission_time_s=touchdown_s - self.takeoff_s)
 
     def _enter(self, phase: _Phase, now: float) -> None:
         log.info("phase %s -> %s", self.phase.name, phase.name)
-        self.phase, self.phase_s = phase, now
+        self.phase, self.phase_start_s = phase, now
 
     def _tick(self, now: float) -> Outcome | None:
         if self.last_tick_s is not None and now - self.last_tick_s > _STALL_S:
             # This process was not scheduled (or stopped): the link's receive thread has
             # buffered messages to catch up on before their ages mean anything.
             log.warning("companion loop stalled for %.2f s", now - self.last_tick_s)
-            self.grace_until_s = now + self.rt.telemetry_timeout_s
+            self.grace_until_s = now + self.runtime.telemetry_timeout_s
         self.last_tick_s = now
         grace = now < self.grace_until_s
         try:
             if not grace:
                 self.link.ensure_alive()
         except LinkLost as exc:
-            self.m.streamer.stop()
+            self.streamer.stop()
             return self._outcome(ExitCode.LINK_LOST, f"{exc}; the autopilot's own link-loss "
                                  "failsafe is in charge")
-        if self.m._interrupts > self.seen_interrupts:
-            self.seen_interrupts = self.m._interrupts
-            out = self._on_interrupt(now)
-            if out is not None:
-                return out
-        frame = self.m._source.latest() if self.m._source else None
+        if self.status.interrupts > self.seen_interrupts:
+            self.seen_interrupts = self.status.interrupts
+            outcome = self._on_interrupt(now)
+            if outcome is not None:
+                return outcome
+        frame = self.source.latest()
         new_frame_s = None
         if frame is not None and frame.seq != self.last_seq:
             self.last_seq, self.last_frame_s = frame.seq, frame.t_s
             try:
-                self.pilot.on_frame(frame.t_s - self.t0, frame.rgb)
-                self.m._frames += 1
+                self.pilot.on_frame(frame.t_s - self.takeoff_s, frame.rgb)
+                self.status.frames += 1
                 new_frame_s = frame.t_s
             except ValueError as exc:  # FrameError: a frame of another size or kind
                 if not self.frame_error_logged:
                     log.error("frame rejected by the IPS: %s", exc)
                     self.frame_error_logged = True
         sample = self.link.telemetry()
-        if sample is None or (not grace and now - sample.t_s > self.rt.telemetry_timeout_s):
+        if sample is None or (not grace
+                              and now - sample.t_s > self.runtime.telemetry_timeout_s):
             if self.phase is _Phase.LANDING:
                 return self._landing(now, None)
             age = "never" if sample is None else f"{now - sample.t_s:.1f} s ago"
             return self._trouble(now, ExitCode.LINK_LOST,
                                  f"position telemetry stopped (last sample {age})")
         tel = sample.telemetry
-        decision = self.pilot.step(now - self.t0, tel)
-        if decision.state is not self.m._state:
-            log.info("mission %s -> %s%s", self.m._state.name if self.m._state else "-",
+        decision = self.pilot.step(now - self.takeoff_s, tel)
+        if decision.state is not self.status.state:
+            log.info("mission %s -> %s%s", self.status.state.name if self.status.state else "-",
                      decision.state.name, f" ({decision.reason})" if decision.reason else "")
-            self.m._state = decision.state
+            self.status.state = decision.state
         if self.phase is _Phase.LANDING:
             return self._landing(now, tel)
         if self.phase is _Phase.OFFBOARD and not self.link.in_offboard():
             return self._left_offboard()
         if decision.land:
             return self._land(now, *self._why_landing(decision, now))
-        if now - self.t0 > self.rt.max_time_s:
+        if now - self.takeoff_s > self.runtime.max_time_s:
             return self._trouble(now, ExitCode.TIMEOUT,
-                                 f"mission took longer than {self.rt.max_time_s:.0f} s")
+                                 f"mission took longer than {self.runtime.max_time_s:.0f} s")
         # Off-schedule sends only once in offboard: before it, the autopilot judges the steady
         # stream alone (PX4 wants > 2 Hz of it before it accepts OFFBOARD).
         following = self.phase is _Phase.OFFBOARD
-        self.m.streamer.update(decision.setpoint, new_frame_s if following else None)
+        self.streamer.update(decision.setpoint, new_frame_s if following else None)
         if self.phase is _Phase.TAKING_OFF:
             return self._taking_off(now, tel)
-        first_s = self.m.streamer.first_sent_s
+        first_s = self.streamer.first_sent_s
         if (self.phase is _Phase.PRESTREAM and first_s is not None
-                and now - first_s >= self.rt.offboard_prestream_s):
+                and now - first_s >= self.runtime.offboard_prestream_s):
             return self._start_offboard(now)
         return None
 
     def _taking_off(self, now: float, tel: Telemetry) -> Outcome | None:
-        if tel.height_m >= self.rt.takeoff_altitude_m - self.rt.takeoff_done_margin_m:
+        if tel.height_m >= self.runtime.takeoff_altitude_m - self.runtime.takeoff_done_margin_m:
             log.info("take-off done at %.2f m; streaming setpoints at %.0f Hz", tel.height_m,
-                     self.rt.setpoint_rate_hz)
-            self.m.streamer.start()
+                     self.runtime.setpoint_rate_hz)
+            self.streamer.start()
             self._enter(_Phase.PRESTREAM, now)
-        elif not self.link.armed and now - self.t0 > 1.0:
+        elif not self.link.armed and now - self.takeoff_s > 1.0:
             return self._outcome(ExitCode.COMMAND_REFUSED, "the vehicle disarmed during "
                                  f"take-off (mode {self.link.flight_mode}){self._said()}")
-        elif now - self.t0 > self.rt.takeoff_timeout_s:
+        elif now - self.takeoff_s > self.runtime.takeoff_timeout_s:
+            runtime = self.runtime
             return self._trouble(now, ExitCode.COMMAND_REFUSED,
-                                 f"take-off did not reach {self.rt.takeoff_altitude_m:.2f} m in "
-                                 f"{self.rt.takeoff_timeout_s:.0f} s (height "
+                                 f"take-off did not reach {runtime.takeoff_altitude_m:.2f} m in "
+                                 f"{runtime.takeoff_timeout_s:.0f} s (height "
                                  f"{tel.height_m:.2f} m, mode {self.link.flight_mode})")
         return None
 
@@ -176,7 +176,7 @@ class Flight:
         return None
 
     def _left_offboard(self) -> Outcome:
-        self.m.streamer.stop()
+        self.streamer.stop()
         return self._outcome(ExitCode.LEFT_OFFBOARD, "the vehicle left offboard control (now "
                              f"{self.link.flight_mode}){self._said()}; the companion stopped "
                              "commanding and left it to the autopilot")
@@ -189,7 +189,7 @@ class Flight:
         if decision.state is not MissionState.SAFE_LANDING:
             return ExitCode.OK, "landed on the marker"
         stale = self.last_frame_s is None or (
-            now - self.last_frame_s > self.m.params.mission.frame_timeout_s)
+            now - self.last_frame_s > self.params.mission.frame_timeout_s)
         code = ExitCode.FRAMES_STOPPED if stale else ExitCode.LINE_LOST
         return code, f"{decision.reason or 'vision lost'}; landed off the marker"
 
@@ -199,28 +199,28 @@ class Flight:
         return self._land(now, code, message)
 
     def _land(self, now: float, code: ExitCode, message: str) -> Outcome | None:
-        self.pending = self.pending or (code, message)
+        self.landing_for = self.landing_for or (code, message)
         try:
             self.link.land()
         except CommandRefused as exc:
             log.error("%s; holding position and asking again in 2 s", exc)
-            tel = self.link.telemetry()
-            if tel is not None:
-                n, e, d = tel.telemetry.position_ned_m
-                self.m.streamer.update(Setpoint(n, e, d, tel.telemetry.yaw_rad))
-            self.m.streamer.start()
+            sample = self.link.telemetry()
+            if sample is not None:
+                north, east, down = sample.telemetry.position_ned_m
+                self.streamer.update(Setpoint(north, east, down, sample.telemetry.yaw_rad))
+            self.streamer.start()
             self.land_retry_s = now + 2.0
         except LinkLost as exc:
             return self._outcome(ExitCode.LINK_LOST, f"{message}; then {exc}")
         else:
-            self.m.streamer.stop()
+            self.streamer.stop()
             self.land_retry_s = None
         self._enter(_Phase.LANDING, now)
         return None
 
     def _landing(self, now: float, tel: Telemetry | None) -> Outcome | None:
         """Wait for touch-down and disarm; ``tel`` is None while position telemetry is stale."""
-        code, message = self.pending or (ExitCode.OK, "landed")
+        code, message = self.landing_for or (ExitCode.OK, "landed")
         if self.land_retry_s is not None and now >= self.land_retry_s:
             return self._land(now, code, message)
         if tel is None:
@@ -233,14 +233,17 @@ class Flight:
                 log.info("touch-down at N %.3f E %.3f", *self.touchdown[1:])
             if not self.link.armed:
                 return self._outcome(code, message)
-            if now - self.landed_since >= self.rt.disarm_after_landed_s:
-                self.m._try(self.link.disarm)
+            if now - self.landed_since >= self.runtime.disarm_after_landed_s:
+                try:
+                    self.link.disarm()
+                except LinkError as exc:
+                    log.warning("%s", exc)
                 self.landed_since = now  # ask again after another interval
         else:
             self.landed_since = None
-        if now - self.phase_s > self.rt.land_timeout_s:
+        if now - self.phase_start_s > self.runtime.land_timeout_s:
             return self._outcome(code, f"{message}; touch-down and disarm not confirmed "
-                                 f"within {self.rt.land_timeout_s:.0f} s (mode "
+                                 f"within {self.runtime.land_timeout_s:.0f} s (mode "
                                  f"{self.link.flight_mode})")
         return None
 
@@ -251,19 +254,20 @@ class Flight:
                                      "the autopilot continues its landing")
             log.warning("Ctrl-C while landing: waiting for touch-down (Ctrl-C again to leave)")
             return None
-        if self.rt.on_interrupt == "hold":
+        if self.runtime.on_interrupt == "hold":
             try:
                 self.link.hold()
             except LinkError as exc:
                 log.error("hold refused (%s): landing instead", exc)
                 return self._land(now, ExitCode.INTERRUPTED, "interrupted (Ctrl-C); hold "
                                   "refused, so landed")
-            self.m.streamer.stop()
-            tel = self.link.telemetry()
+            self.streamer.stop()
+            sample = self.link.telemetry()
             where = ""
-            if tel is not None:
-                n, e, _ = tel.telemetry.position_ned_m
-                where = f" at N {n:+.2f} E {e:+.2f}, {tel.telemetry.height_m:.2f} m up"
+            if sample is not None:
+                north, east, _ = sample.telemetry.position_ned_m
+                where = (f" at N {north:+.2f} E {east:+.2f}, {sample.telemetry.height_m:.2f} m "
+                         "up")
             return self._outcome(ExitCode.INTERRUPTED, f"interrupted (Ctrl-C): vehicle left "
                                  f"holding{where} in {self.link.flight_mode}")
         log.warning("Ctrl-C: landing (--on-interrupt land)")

@@ -29,8 +29,10 @@ from companion.adapters.vehicle_link import (
 )
 from companion.core.params import PilotParams
 from companion.core.types import Decision, MissionState, Setpoint, Telemetry
-from companion.runtime.mission import FrameSourceLike, Mission, RuntimeParams
+from companion.runtime.context import FrameSourceLike
+from companion.runtime.mission import Mission
 from companion.runtime.outcome import ExitCode, Outcome
+from companion.runtime.params import RuntimeParams
 
 SPEED = 20.0  # the fake clock runs this many times faster than the wall clock
 

@@ -1,0 +1,36 @@
+"""The real-time mission's timing: :class:`RuntimeParams`."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+
+@dataclass(frozen=True)
+class RuntimeParams:
+    """Timing of a real-time mission."""
+
+    takeoff_altitude_m: float = 1.1  # z_H of the authors' model (camera 1 m above the floor)
+    setpoint_rate_hz: float = 50.0  # >= 20 Hz (MAVSDK streams 20 Hz; PX4 needs > 2 Hz)
+    offboard_prestream_s: float = 1.2  # PX4 wants > 1 s of setpoints before OFFBOARD
+    takeoff_done_margin_m: float = 0.1  # take-off counts as done within this of its altitude
+    connect_timeout_s: float = 10.0  # ours
+    ready_timeout_s: float = 20.0  # ours
+    camera_timeout_s: float = 5.0  # discovery, and the first frame; ours
+    takeoff_timeout_s: float = 20.0  # ours; a 1.1 m climb takes a few seconds
+    telemetry_timeout_s: float = 0.5  # no position for this long: trouble; ours
+    land_timeout_s: float = 30.0  # from the land command to disarmed; ours
+    disarm_after_landed_s: float = 1.0  # on the ground this long: disarm (ArduPilot waits 10 s)
+    max_time_s: float = 300.0  # take-off to landing; ours
+    on_interrupt: str = "land"  # Ctrl-C: "land" or "hold"
+
+    def __post_init__(self) -> None:
+        if not 0.3 <= self.takeoff_altitude_m <= 10.0:
+            raise ValueError(f"take-off altitude {self.takeoff_altitude_m} m not in 0.3..10")
+        if not 1.0 <= self.setpoint_rate_hz <= 200.0:
+            raise ValueError(f"setpoint rate {self.setpoint_rate_hz} Hz not in 1..200")
+        if self.on_interrupt not in ("land", "hold"):
+            raise ValueError(f"on_interrupt must be 'land' or 'hold', not {self.on_interrupt!r}")
+        if min(self.connect_timeout_s, self.ready_timeout_s, self.camera_timeout_s,
+               self.takeoff_timeout_s, self.telemetry_timeout_s, self.land_timeout_s,
+               self.max_time_s) <= 0:
+            raise ValueError("timeouts must be > 0")
