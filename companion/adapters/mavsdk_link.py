@@ -137,11 +137,11 @@ class MavsdkLink(VehicleLink):
         tel.subscribe_status_text(self._on_text)
 
     # MAVSDK's callback thread: store and return.
-    def _on_position(self, pv: Any, _: Any) -> None:
-        p, v = pv.position, pv.velocity
+    def _on_position(self, reading: Any, _: Any) -> None:
+        position, velocity = reading.position, reading.velocity
         with self._lock:
-            self._vehicle.position = (p.north_m, p.east_m, p.down_m,
-                                      v.north_m_s, v.east_m_s, v.down_m_s)
+            self._vehicle.position = (position.north_m, position.east_m, position.down_m,
+                                      velocity.north_m_s, velocity.east_m_s, velocity.down_m_s)
             self._vehicle.position_s = self._clock.now()
 
     def _on_attitude(self, euler: Any, _: Any) -> None:
