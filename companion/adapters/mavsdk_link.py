@@ -140,15 +140,15 @@ class MavsdkLink(VehicleLink):
     def _on_position(self, reading: Any, _: Any) -> None:
         position, velocity = reading.position, reading.velocity
         with self._lock:
-            self._vehicle.position = (position.north_m, position.east_m, position.down_m,
-                                      velocity.north_m_s, velocity.east_m_s, velocity.down_m_s)
-            self._vehicle.position_s = self._clock.now()
+            self._vehicle.set_position((position.north_m, position.east_m, position.down_m,
+                                        velocity.north_m_s, velocity.east_m_s,
+                                        velocity.down_m_s), self._clock.now())
 
     def _on_attitude(self, euler: Any, _: Any) -> None:
         with self._lock:
-            self._vehicle.roll_pitch_rad = (math.radians(float(euler.roll_deg)),
-                                            math.radians(float(euler.pitch_deg)))
-            self._vehicle.yaw_rad = math.radians(float(euler.yaw_deg))
+            self._vehicle.set_attitude(math.radians(float(euler.roll_deg)),
+                                       math.radians(float(euler.pitch_deg)),
+                                       math.radians(float(euler.yaw_deg)))
 
     def _on_landed(self, state: Any, _: Any) -> None:
         with self._lock:

@@ -288,12 +288,10 @@ class PymavlinkConnection:
             elif src_comp != self.compid:
                 return
             elif kind == "LOCAL_POSITION_NED":
-                self.vehicle.position = (msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz)
-                self.vehicle.position_s = now
-                self.cond.notify_all()
+                if self.vehicle.set_position((msg.x, msg.y, msg.z, msg.vx, msg.vy, msg.vz), now):
+                    self.cond.notify_all()
             elif kind == "ATTITUDE":
-                self.vehicle.roll_pitch_rad = (float(msg.roll), float(msg.pitch))
-                self.vehicle.yaw_rad = float(msg.yaw)
+                self.vehicle.set_attitude(msg.roll, msg.pitch, msg.yaw)
             elif kind == "EXTENDED_SYS_STATE":
                 self.vehicle.landed_state = int(msg.landed_state)
             elif kind == "HOME_POSITION":

@@ -2,11 +2,15 @@
 
 from __future__ import annotations
 
+import logging
+import math
 from collections import deque
 from dataclasses import dataclass, field
 
 from companion.adapters.vehicle_link import TelemetrySample
 from companion.core.types import Telemetry
+
+log = logging.getLogger(__name__)
 
 LANDED_ON_GROUND = 1  # MAV_LANDED_STATE_ON_GROUND; MAVSDK's LandedState.ON_GROUND too
 
@@ -22,6 +26,29 @@ class VehicleState:
     landed_state: int | None = None  # MAV_LANDED_STATE, once the vehicle has sent one
     home: bool = False
     texts: deque[tuple[float, str]] = field(default_factory=lambda: deque(maxlen=50))
+    not_finite: int = 0  # position and attitude samples dropped for a NaN or an infinity
+
+    def set_position(self, values: tuple[float, ...], t_s: float) -> bool:
+        """Keep north, east, down and their velocities, arrived at ``t_s``, if all are
+        finite; a sample that is not is dropped (and counted), so the position goes stale."""
+        if not self._finite("position", values):
+            return False
+        self.position, self.position_s = tuple(float(v) for v in values), t_s
+        return True
+
+    def set_attitude(self, roll_rad: float, pitch_rad: float, yaw_rad: float) -> None:
+        """Keep the attitude if it is finite; drop (and count) it otherwise."""
+        if self._finite("attitude", (roll_rad, pitch_rad, yaw_rad)):
+            self.roll_pitch_rad, self.yaw_rad = (float(roll_rad), float(pitch_rad)), float(yaw_rad)
+
+    def _finite(self, what: str, values: tuple[float, ...]) -> bool:
+        if all(math.isfinite(v) for v in values):
+            return True
+        self.not_finite += 1
+        if self.not_finite in (1, 10, 100) or self.not_finite % 1000 == 0:
+            log.warning("dropped a %s sample that is not finite %s (%d dropped so far)",
+                        what, tuple(values), self.not_finite)
+        return False
 
     def sample(self, landed: bool) -> TelemetrySample | None:
         """The telemetry (``landed`` as the driver judges it); None until position and yaw."""
