@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import logging
+import math
 import threading
 
 import numpy as np
@@ -24,7 +25,8 @@ class SetpointStreamer:
     Its own thread keeps the stream steady while the mission thread waits on a command's ACK
     (PX4 falls out of OFFBOARD after 1 s without setpoints). A setpoint planned on a new frame
     does not wait for the next period: it is sent at once, from the caller's thread. The
-    streamer measures the stream's intervals and the frame-to-setpoint latency.
+    streamer measures the stream's intervals and the frame-to-setpoint latency. It is the last
+    gate before the wire: a setpoint that is not finite is never sent (the previous one stays).
     """
 
     def __init__(self, link: VehicleLink, rate_hz: float, clock: Clock) -> None:
@@ -36,6 +38,7 @@ class SetpointStreamer:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.sent = 0
+        self.refused = 0  # setpoints that were not finite
         self.first_sent_s: float | None = None
         self.intervals_s: list[float] = []
         self.latencies_s: list[float] = []
@@ -46,6 +49,11 @@ class SetpointStreamer:
 
     def update(self, setpoint: Setpoint, frame_s: float | None = None) -> None:
         """The setpoint to stream from now on; ``frame_s`` (its frame's arrival) sends it now."""
+        values = (setpoint.north_m, setpoint.east_m, setpoint.down_m, setpoint.yaw_rad)
+        if not all(math.isfinite(v) for v in values):
+            self.refused += 1
+            log.error("setpoint %s is not finite: not sent (%d refused)", values, self.refused)
+            return
         with self._lock:
             self._setpoint = setpoint
         if frame_s is not None and self._thread is not None:  # only while streaming
