@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable
 
 from companion.core.types import Setpoint
@@ -39,9 +40,13 @@ def test_a_setpoint_that_is_not_finite_is_never_sent() -> None:
         streamer.update(Setpoint(bad, 2.0, -1.1, 0.0))
         streamer.update(Setpoint(1.0, 2.0, -1.1, bad))
     assert streamer.refused == 4
-    clock.on_sleep = streamer.stop
+    turned = threading.Event()
+
+    def stop_after_one_turn() -> None:
+        streamer.stop()
+        turned.set()
+
+    clock.on_sleep = stop_after_one_turn
     streamer.start()
-    thread = streamer._thread
-    assert thread is not None
-    thread.join(timeout=5.0)
+    assert turned.wait(timeout=5.0)
     assert link.sent == [good]  # the last finite setpoint, once
