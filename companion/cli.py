@@ -15,6 +15,7 @@ import argparse
 import dataclasses
 import json
 import logging
+import math
 import signal
 import sys
 from pathlib import Path
@@ -22,6 +23,7 @@ from types import FrameType
 from typing import TYPE_CHECKING
 
 from companion import __version__
+from companion.adapters.connection import ConnectionStringError, openable_connection
 from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, preset_params
 
 if TYPE_CHECKING:
@@ -49,13 +51,22 @@ exit codes:
 
 def _positive(text: str) -> float:
     value = float(text)
-    if not value > 0:
-        raise argparse.ArgumentTypeError(f"must be > 0, got {text}")
+    if not (value > 0 and math.isfinite(value)):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return value
 
 
+def _connection(text: str) -> str:
+    """An argparse type: a connection string that names an endpoint this machine can open."""
+    try:
+        openable_connection(text)
+    except ConnectionStringError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+    return text
+
+
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--connect", default=DEFAULT_CONNECT, metavar="CONN",
+    p.add_argument("--connect", type=_connection, default=DEFAULT_CONNECT, metavar="CONN",
                    help="MAVLink connection string of the autopilot (pymavlink forms; see below)")
     p.add_argument("--camera", metavar="SRC",
                    help="device index or /dev/videoN, stream URL or video file; default: the "

@@ -32,6 +32,11 @@ import threading
 import time
 from typing import Any
 
+from companion.adapters.connection import (
+    ConnectionStringError,
+    openable_connection,
+    parse_connection,
+)
 from companion.adapters.vehicle_link import (
     CAMERA_COMPIDS,
     AutopilotKind,
@@ -58,19 +63,10 @@ _LANDED_RATE_HZ = 5.0  # PX4's default EXTENDED_SYS_STATE rate
 
 def mavsdk_url(connection: str) -> str:
     """A MAVSDK connection URL from a pymavlink connection string (or a MAVSDK URL)."""
-    if "://" in connection:
-        return connection
-    kind, _, rest = connection.partition(":")
-    mapping = {"udpin": "udpin", "udpout": "udpout", "udp": "udpin", "tcp": "tcpout",
-               "tcpin": "tcpin"}
-    if kind in mapping and rest:
-        return f"{mapping[kind]}://{rest}"
-    if connection.startswith("/") or connection.upper().startswith("COM"):
-        device, _, baud = connection.partition(",")
-        return f"serial://{device}:{baud or 57600}"
-    raise LinkError(f"cannot turn {connection!r} into a MAVSDK connection URL; give one of "
-                    "udpin:H:P, udpout:H:P, tcp:H:P, tcpin:H:P, /dev/ttyUSB0,57600 or a "
-                    "MAVSDK URL such as udpin://0.0.0.0:14540")
+    try:
+        return parse_connection(connection).mavsdk_url
+    except ConnectionStringError as exc:
+        raise LinkError(str(exc)) from None
 
 
 def _mavsdk_log(level: Any, message: str, file: str | None, line: int) -> bool:
@@ -100,6 +96,11 @@ class MavsdkLink(VehicleLink):
     def connect(self, timeout_s: float) -> VehicleInfo:
         from mavsdk import Autopilot, ComponentType, Configuration, ConnectionResult, Mavsdk
         from mavsdk.logging import log_subscribe
+
+        try:
+            openable_connection(self.connection)
+        except ConnectionStringError as exc:
+            raise LinkError(str(exc)) from None
 
         log_subscribe(_mavsdk_log)
         self._sdk = Mavsdk(Configuration.create_with_component_type(

@@ -23,6 +23,11 @@ from typing import Any
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import ardupilotmega as mavlink2
 
+from companion.adapters.connection import (
+    DEFAULT_BAUD,
+    ConnectionStringError,
+    openable_connection,
+)
 from companion.adapters.mavlink_names import mode_name
 from companion.adapters.vehicle_link import (
     HEARTBEAT_TIMEOUT_S,
@@ -97,14 +102,15 @@ def connection_hint(connection: str) -> str:
 def _open(connection: str, source_system: int, timeout_s: float, clock: Clock) -> Any:
     """A pymavlink connection switched to MAVLink 2; TCP connects are retried until the deadline."""
     deadline_s = clock.now() + timeout_s
-    device, baud = connection, 57600
-    if "," in connection and ":" not in connection.split(",", 1)[0]:
-        device, baud_text = connection.split(",", 1)
-        baud = int(baud_text)
+    try:
+        endpoint = openable_connection(connection)
+    except ConnectionStringError as exc:
+        raise LinkError(str(exc)) from None
     while True:
         try:
             conn = mavutil.mavlink_connection(
-                device, baud=baud, source_system=source_system,
+                endpoint.pymavlink_device, baud=endpoint.baud or DEFAULT_BAUD,
+                source_system=source_system,
                 source_component=COMPANION_COMPID, retries=0, autoreconnect=False,
             )
             break
