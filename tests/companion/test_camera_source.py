@@ -1,5 +1,5 @@
 """Frame sources: an MJPEG stream over real HTTP, a video file, and MAVLink camera discovery,
-all decoded by the real cv2.VideoCapture."""
+all decoded by the real cv2.VideoCapture (realtime: real HTTP, frames paced by the wall clock)."""
 
 from __future__ import annotations
 
@@ -76,6 +76,7 @@ def _url(server: _Mjpeg) -> str:
     return f"http://127.0.0.1:{server.server_address[1]}/stream.mjpg"
 
 
+@pytest.mark.realtime
 def test_mjpeg_stream_gives_rgb_frames_with_rising_numbers(mjpeg: _Mjpeg) -> None:
     source = FrameSource(_url(mjpeg))
     try:
@@ -90,6 +91,7 @@ def test_mjpeg_stream_gives_rgb_frames_with_rising_numbers(mjpeg: _Mjpeg) -> Non
         source.close()
 
 
+@pytest.mark.realtime
 def test_stalled_stream_stops_the_frames_and_recovers(mjpeg: _Mjpeg) -> None:
     params = SourceParams(read_timeout_s=0.5, reopen_delay_s=0.1)
     source = FrameSource(_url(mjpeg), params=params)
@@ -110,6 +112,7 @@ def test_stalled_stream_stops_the_frames_and_recovers(mjpeg: _Mjpeg) -> None:
         source.close()
 
 
+@pytest.mark.realtime
 def test_video_file_plays_at_its_frame_rate_then_stops(tmp_path: Path) -> None:
     path = tmp_path / "clip.avi"
     writer = cv2.VideoWriter(str(path), cv2.VideoWriter.fourcc(*"MJPG"), 20.0, (160, 120))
@@ -129,9 +132,13 @@ def test_video_file_plays_at_its_frame_rate_then_stops(tmp_path: Path) -> None:
         source.close()
 
 
-def test_missing_file_and_dead_url_say_what_to_check() -> None:
+def test_a_missing_file_says_so() -> None:
     with pytest.raises(CameraError, match="no such video file"):
         FrameSource("/nonexistent/clip.avi").open(1.0)
+
+
+@pytest.mark.realtime  # OpenCV's FFmpeg connects (in C, where the fast tier's guard cannot see)
+def test_a_dead_url_says_what_to_check() -> None:
     with pytest.raises(CameraError, match="check the URL"):
         FrameSource("http://127.0.0.1:9/stream.mjpg", params=SourceParams(open_timeout_s=1)
                     ).open(1.0)
@@ -151,6 +158,7 @@ class _Link:
         return self.uris
 
 
+@pytest.mark.realtime
 def test_no_camera_given_opens_the_stream_the_vehicle_advertises(mjpeg: _Mjpeg) -> None:
     link: Any = _Link([_url(mjpeg)])
     source, first = open_camera(None, link)

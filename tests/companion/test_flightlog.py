@@ -196,6 +196,7 @@ def test_parameters_of_every_preset_survive_json(tmp_path: Path) -> None:
         assert s.params_from_json(s.normalised(s.params_to_json(params))) == params
 
 
+@pytest.mark.realtime
 def test_sigkill_of_a_recording_simbridge_fly_leaves_a_replayable_log(tmp_path: Path) -> None:
     """A real process killed mid-flight: what it wrote reads and replays bit for bit."""
     env = {**os.environ, "PYTHONPATH": str(REPO)}

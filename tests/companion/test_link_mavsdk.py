@@ -1,18 +1,20 @@
 """The MAVSDK driver: connection strings, and the real MAVSDK 4 library on a real UDP socket
-against the tiny fake vehicle of test_link_pymavlink."""
+against the tiny fake vehicle of tests/support/fake_vehicle.py."""
 
 from __future__ import annotations
 
+import socket
 import time
 from collections.abc import Iterator
 
 import pytest
-from test_link_pymavlink import FakeVehicle, M, _free_udp_port
 
 from companion.adapters.links import make_link
 from companion.adapters.mavsdk_link import MavsdkLink, mavsdk_url
 from companion.adapters.vehicle_link import AutopilotKind, LinkError, NoHeartbeat
 from companion.core.types import Setpoint
+from tests.support.fake_vehicle import FakeVehicle, M, vehicle_and_link
+from tests.support.ports import free_port
 
 
 @pytest.mark.parametrize(("given", "url"), [
@@ -32,27 +34,23 @@ def test_an_unusable_string_says_which_forms_work() -> None:
         mavsdk_url("bogus")
 
 
+@pytest.mark.realtime
 def test_no_heartbeat_names_the_url() -> None:
-    conn = f"udpin:127.0.0.1:{_free_udp_port()}"
+    conn = f"udpin:127.0.0.1:{free_port(socket.SOCK_DGRAM)}"
     with pytest.raises(NoHeartbeat, match=f"udpin://127.0.0.1:{conn.rsplit(':', 1)[1]}"):
         make_link("mavsdk", conn).connect(0.5)
 
 
 @pytest.fixture
-def vehicle_and_link() -> Iterator[tuple[FakeVehicle, MavsdkLink]]:
-    port = _free_udp_port()
-    link = MavsdkLink(f"udpin:127.0.0.1:{port}")
-    vehicle = FakeVehicle(port).start()
-    try:
-        yield vehicle, link
-    finally:
-        link.close()
-        vehicle.stop()
+def px4() -> Iterator[tuple[FakeVehicle, MavsdkLink]]:
+    with vehicle_and_link(MavsdkLink) as pair:
+        yield pair
 
 
+@pytest.mark.realtime
 def test_mavsdk_reads_telemetry_and_sends_position_yaw_setpoints(
-        vehicle_and_link: tuple[FakeVehicle, MavsdkLink]) -> None:
-    vehicle, link = vehicle_and_link
+        px4: tuple[FakeVehicle, MavsdkLink]) -> None:
+    vehicle, link = px4
     info = link.connect(3.0)
     assert info.autopilot is AutopilotKind.PX4 and info.driver == "mavsdk"
     link.wait_ready(3.0)

@@ -17,7 +17,10 @@ from collections.abc import Iterator
 from http.server import BaseHTTPRequestHandler, ThreadingHTTPServer
 
 import pytest
-from conftest import Processes, free_port, wait_for_line
+
+from tests.support.flights import Processes
+from tests.support.ports import free_port
+from tests.support.processes import wait_for_line
 
 # Exit codes of companion.runtime.outcome.ExitCode, spelled out: they are the CLI's contract.
 NO_VEHICLE, OFFBOARD_REJECTED, LEFT_OFFBOARD, LINE_LOST, FRAMES_STOPPED = 3, 7, 8, 9, 10

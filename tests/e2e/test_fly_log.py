@@ -12,10 +12,11 @@ import time
 from pathlib import Path
 
 import pytest
-from conftest import PYTHON, REPO, Processes, assert_landed_on_marker, wait_for_line
 from pymavlink import mavutil
 
 from companion.flightlog import read_flight_log
+from tests.support.flights import Processes, assert_landed_on_marker
+from tests.support.processes import PYTHON, REPO, wait_for_line
 
 IN_OFFBOARD = "phase PRESTREAM -> OFFBOARD"
 

@@ -3,7 +3,8 @@
 from __future__ import annotations
 
 import pytest
-from conftest import Processes, assert_landed_on_marker
+
+from tests.support.flights import Processes, assert_landed_on_marker
 
 
 @pytest.mark.realtime

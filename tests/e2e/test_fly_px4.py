@@ -6,7 +6,8 @@ No ``--camera``: the companion finds the stream through the MAVLink camera proto
 from __future__ import annotations
 
 import pytest
-from conftest import Processes, assert_landed_on_marker
+
+from tests.support.flights import Processes, assert_landed_on_marker
 
 
 @pytest.mark.realtime

@@ -19,14 +19,10 @@ from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
-from conftest import (
-    PYTHON,
-    Processes,
-    Sim,
-    assert_landed_on_marker,
-    free_port,
-    wait_for_line,
-)
+
+from tests.support.flights import Processes, Sim, assert_landed_on_marker
+from tests.support.ports import free_port
+from tests.support.processes import PYTHON, wait_for_line
 
 FRAMES_STOPPED = 10  # companion.runtime.outcome.ExitCode: the camera stopped, held, then landed
 IN_OFFBOARD = "phase PRESTREAM -> OFFBOARD"
@@ -52,12 +48,9 @@ def start_vehicle(procs: Processes, track: Path, persona: str, onboard: str,
                   second: tuple[str, str]) -> Sim:
     """``simbridge serve --no-video`` with an onboard link and a second one (option, conn)."""
     log_path = procs.tmp / f"vehicle-{persona}.log"
-    cmd = [PYTHON, "-m", "simbridge", "serve", "--persona", persona, "--no-video", "--no-gcs",
-           "--track", str(track), "--mavlink", onboard, *second]
-    with log_path.open("wb") as log:
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=procs.env,
-                                cwd=procs.tmp)
-    procs.children.append(proc)
+    proc = procs.children.start(
+        [PYTHON, "-m", "simbridge", "serve", "--persona", persona, "--no-video", "--no-gcs",
+         "--track", str(track), "--mavlink", onboard, *second], log_path)
     wait_for_line(log_path, f"simbridge {persona} vehicle on track", proc, timeout_s=15)
     return Sim(proc, persona, int(onboard.rsplit(":", 1)[1]), 0, log_path)
 
@@ -66,12 +59,9 @@ def start_bridge(procs: Processes, follow: str, track: Path) -> Bridge:
     """The camera bridge on ``follow``; returns once it serves frames."""
     video = free_port()
     log_path = procs.tmp / "bridge.log"
-    cmd = [PYTHON, "-m", "simbridge.cli.camera", "--follow", follow, "--track", str(track),
-           "--video-port", str(video), "--connect-timeout", "15"]
-    with log_path.open("wb") as log:
-        proc = subprocess.Popen(cmd, stdout=log, stderr=subprocess.STDOUT, env=procs.env,
-                                cwd=procs.tmp)
-    procs.children.insert(0, proc)  # stopped after the companion, before the vehicle
+    proc = procs.children.start(  # stopped after the companion, before the vehicle
+        [PYTHON, "-m", "simbridge.cli.camera", "--follow", follow, "--track", str(track),
+         "--video-port", str(video), "--connect-timeout", "15"], log_path, stop_first=True)
     wait_for_line(log_path, "serving frames (pose from", proc, timeout_s=20)
     return Bridge(proc, video, log_path)
 

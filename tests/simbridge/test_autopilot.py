@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pytest
@@ -305,7 +304,7 @@ def test_disarm_in_flight_needs_force_then_the_vehicle_falls_and_lands() -> None
     assert ap.arm(sim.t) == CommandResult.ACCEPTED  # can re-arm on the floor
 
 
-# ------------------------------------------------------------------ determinism, noise, cost
+# ------------------------------------------------------------------ determinism, noise
 
 
 def _trajectory(seed: int, noise: EstimateNoise | None) -> list[tuple[float, ...]]:
@@ -331,13 +330,3 @@ def test_estimate_noise_reaches_telemetry_not_the_truth() -> None:
     assert truth.position_ned_m == (0.0, 0.0, 0.0)
     assert tel.position_ned_m != truth.position_ned_m
     assert math.dist(tel.position_ned_m, truth.position_ned_m) < 0.1
-
-
-def test_microseconds_per_autopilot_step() -> None:
-    for controller in ("simulink", "px4"):
-        sim = flying(controller=controller)
-        n = 10000
-        t0 = time.perf_counter()
-        sim.run(n / sim.ap.physics_rate_hz)
-        us = (time.perf_counter() - t0) / n * 1e6
-        print(f"\n{controller}: {us:.1f} us per Autopilot.step + telemetry()")

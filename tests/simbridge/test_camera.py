@@ -8,7 +8,6 @@ the camera's own projection code.
 from __future__ import annotations
 
 import math
-import time
 from typing import Any
 
 import numpy as np
@@ -18,22 +17,11 @@ from numpy.typing import NDArray
 from simbridge.sensors.camera import Camera, CameraError, CameraParams
 from simbridge.world.floor import FloorError, FloorMap, FloorParams
 from simbridge.world.track import Marker, Strip, Track, builtin_track
+from tests.support.geometry import rotation
 
 FAR_MARKER = Marker((6.0, 6.0))  # every Track needs a marker; this one is out of view
 LEVEL = np.eye(3)
 HOVER_NED = (0.0, 0.0, -1.1)  # the authors' 1.1 m hover: the camera is 1.0 m above the floor
-
-
-def rotation(roll_rad: float = 0.0, pitch_rad: float = 0.0, yaw_rad: float = 0.0) -> NDArray[Any]:
-    """Body FRD -> NED, ZYX Euler angles (yaw clockwise from north, roll right wing down)."""
-    cr, sr = math.cos(roll_rad), math.sin(roll_rad)
-    cp, sp = math.cos(pitch_rad), math.sin(pitch_rad)
-    cy, sy = math.cos(yaw_rad), math.sin(yaw_rad)
-    rz = np.array([[cy, -sy, 0.0], [sy, cy, 0.0], [0.0, 0.0, 1.0]])
-    ry = np.array([[cp, 0.0, sp], [0.0, 1.0, 0.0], [-sp, 0.0, cp]])
-    rx = np.array([[1.0, 0.0, 0.0], [0.0, cr, -sr], [0.0, sr, cr]])
-    r: NDArray[Any] = rz @ ry @ rx
-    return r
 
 
 def camera_for(
@@ -402,32 +390,3 @@ def test_every_mipmap_level_puts_the_marker_at_the_same_place() -> None:
         near = np.hypot(cols - expected[0], rows - expected[1]) * floor.resolution_m_per_px(level)
         col, row = centroid(coverage(raster) * (near < 0.15))
         assert abs(col - expected[0]) < 0.05 and abs(row - expected[1]) < 0.05, level
-
-
-# --- speed ------------------------------------------------------------------------------------
-
-
-def test_render_time_is_printed(
-    capsys: pytest.CaptureFixture[str], builtin_floor: FloorMap
-) -> None:
-    """Run with -s to see it; the target is <= 0.5 ms at 160 x 120 (no assertion: machines vary)."""
-    floor = builtin_floor
-    lines = []
-    cases = ((160, 120, 1, 400), (160, 120, 2, 200), (640, 480, 1, 60))
-    for width, height, supersample, n in cases:
-        cam = Camera(CameraParams(width_px=width, height_px=height, supersample=supersample), floor)
-        r = rotation(math.radians(3.0), math.radians(-2.0), 0.3)
-        for _ in range(10):
-            cam.render(HOVER_NED, r)
-        times = []
-        for i in range(n):
-            t0 = time.perf_counter()
-            frame = cam.render((-0.001 * i, 0.0, -1.1), r)
-            times.append(time.perf_counter() - t0)
-        assert frame.shape == (height, width, 3) and frame.dtype == np.uint8
-        lines.append(
-            f"render {width}x{height} supersample {supersample}: "
-            f"median {1e3 * float(np.median(times)):.3f} ms"
-        )
-    with capsys.disabled():
-        print("\n" + "\n".join(lines))

@@ -10,9 +10,12 @@ import pytest
 
 from companion.core.ips import ImageProcessor
 from companion.core.params import preset
+from companion.core.tracking import PathTracker
+from companion.core.types import Telemetry
 from simbridge.sensors.camera import Camera, CameraParams
 from simbridge.world.floor import FloorMap
 from simbridge.world.track import Marker, Strip, Track
+from tests.support.geometry import rotation
 
 HOVER = (0.0, 0.0, -1.1)  # body at 1.1 m: the camera 1 m above the floor
 LEVEL = np.eye(3)
@@ -76,16 +79,15 @@ def test_tracker_finds_the_marker_on_the_floor_whatever_the_tilt(
     roll_deg: float, pitch_deg: float, yaw_deg: float
 ) -> None:
     """The body-fixed camera looks elsewhere when the vehicle tilts; the floor point does not
-    move. Level-camera geometry would be off by about 1 m * tan(tilt) (15-20 cm here)."""
-    from companion.core.tracking import PathTracker, rotation_body_to_ned
-    from companion.core.types import Telemetry
+    move. Level-camera geometry would be off by about 1 m * tan(tilt) (15-20 cm here).
 
+    simbridge renders with the attitude convention written out in the tests (its own camera
+    code checked against it in test_camera); the companion turns the angles into its own
+    rotation: a sign error on either side moves the marker."""
     marker = (0.12, -0.08)
     track = Track("marker", (FAR,), Marker(marker))
     roll, pitch, yaw = (math.radians(a) for a in (roll_deg, pitch_deg, yaw_deg))
-    frame = Camera(CameraParams(), FloorMap(track)).render(
-        HOVER, rotation_body_to_ned(roll, pitch, yaw)
-    )
+    frame = Camera(CameraParams(), FloorMap(track)).render(HOVER, rotation(roll, pitch, yaw))
     params = preset("redline")
     ips = ImageProcessor(params.ips, 160, 120)
     tracker = PathTracker(params.tracking, params.camera, ips)

@@ -83,6 +83,7 @@ def test_twenty_random_tracks_with_the_default_preset() -> None:
     assert len(failures) <= 1, failures
 
 
+@pytest.mark.realtime  # two processes: the same JSON whatever the hash seed
 def test_cli_json_is_identical_run_to_run() -> None:
     cmd = [sys.executable, "-m", "simbridge", "fly", "--json", "--seed", "3", "--no-log"]
     runs = [json.loads(subprocess.run(cmd, capture_output=True, text=True, check=True).stdout)

@@ -3,16 +3,15 @@ way ArduPilot wants: request streams, GUIDED, arm, NAV_TAKEOFF with p7, a positi
 
 from __future__ import annotations
 
-import socket
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import pytest
 from pymavlink import mavutil
 
-if TYPE_CHECKING:
-    from conftest import Serve
+from tests.support.ports import free_port
+from tests.support.processes import Serve
 
 pytestmark = pytest.mark.realtime
 
@@ -21,7 +20,7 @@ GUIDED, LAND = 4, 9
 
 @pytest.fixture
 def ardupilot_port(serve: Serve) -> int:
-    port = serve.free_port(socket.SOCK_STREAM)
+    port = free_port()
     serve.start("--persona", "ardupilot", "--mavlink", f"tcpin:127.0.0.1:{port}", "--no-video",
                 "--controller", "px4")
     return port

@@ -1,5 +1,5 @@
-"""The transport layers: the MAVLink link's robustness, the MJPEG server, the real-time loop's
-pacing (on a fake clock)."""
+"""The transport layers: the MAVLink link's robustness, the MJPEG server (realtime: real
+sockets), the real-time loop's pacing (on a stepped clock)."""
 
 from __future__ import annotations
 
@@ -21,17 +21,13 @@ from simbridge.realtime.video import MjpegServer
 from simbridge.sensors.camera import Camera, CameraParams
 from simbridge.world.floor import FloorMap
 from simbridge.world.track import builtin_track
-
-
-def _free_udp_port() -> int:
-    with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
-        s.bind(("127.0.0.1", 0))
-        return int(s.getsockname()[1])
+from tests.support.clock import SteppedClock
+from tests.support.ports import free_port
 
 
 @pytest.mark.realtime
 def test_corrupt_datagrams_are_counted_and_good_ones_still_parse() -> None:
-    port = _free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     link = MavlinkLink(f"udpin:127.0.0.1:{port}", sysid=1)
     try:
         client = mav.MAVLink(None, srcSystem=255, srcComponent=190)
@@ -51,7 +47,7 @@ def test_corrupt_datagrams_are_counted_and_good_ones_still_parse() -> None:
 
 @pytest.mark.realtime
 def test_vehicle_packets_use_mavlink2_and_a_sequence_per_component() -> None:
-    port = _free_udp_port()
+    port = free_port(socket.SOCK_DGRAM)
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as rx:
         rx.bind(("127.0.0.1", port))
         rx.settimeout(1.0)
@@ -73,9 +69,7 @@ def test_vehicle_packets_use_mavlink2_and_a_sequence_per_component() -> None:
 
 @pytest.mark.realtime
 def test_tcpin_link_accepts_a_new_client_after_one_leaves() -> None:
-    with socket.socket() as s:
-        s.bind(("127.0.0.1", 0))
-        port = s.getsockname()[1]
+    port = free_port()
     link = MavlinkLink(f"tcpin:127.0.0.1:{port}", sysid=1)
     client = mav.MAVLink(None, srcSystem=255, srcComponent=190)
     ping = mav.MAVLink_heartbeat_message(6, 8, 0, 0, 0, 3)
@@ -121,6 +115,7 @@ def test_mjpeg_stream_opens_in_opencv_and_shows_the_published_frame() -> None:
     assert abs(int(bgr[60, 10, 0]) - 128) < 10
 
 
+@pytest.mark.realtime
 @pytest.mark.parametrize("subcommand", ["serve", "camera"])
 def test_wildcard_bind_advertises_the_video_host(
     subcommand: str, caplog: pytest.LogCaptureFixture
@@ -140,14 +135,12 @@ def test_wildcard_bind_advertises_the_video_host(
 
 
 def test_realtime_loop_steps_fixed_and_renders_at_the_camera_rate() -> None:
-    clock = [0.0]
+    clock = SteppedClock()
     ap = Autopilot()
     camera = Camera(CameraParams(), FloorMap(builtin_track()))
     frames: list[float] = []
-    loop = RealtimeLoop(
-        ap, None, camera, lambda f, t: frames.append(t),
-        clock=lambda: clock[0], sleep=lambda s: clock.__setitem__(0, clock[0] + s),
-    )
+    loop = RealtimeLoop(ap, None, camera, lambda f, t: frames.append(t), clock=clock.now,
+                        sleep=clock.sleep)
     stats = loop.run(threading.Event(), duration_s=1.0)
     assert stats.steps == 200 and ap.t_s == pytest.approx(1.0)
     assert frames == pytest.approx([0.0, 0.2, 0.4, 0.6, 0.8, 1.0])

@@ -3,10 +3,10 @@ is real. simbridge runs in its own process on real UDP sockets, in real time."""
 
 from __future__ import annotations
 
+import socket
 import threading
 import time
 from collections.abc import Callable
-from typing import TYPE_CHECKING
 
 import pytest
 
@@ -17,8 +17,8 @@ from mavsdk.plugins.camera import Camera  # noqa: E402
 from mavsdk.plugins.offboard import Offboard, OffboardError, PositionNedYaw  # noqa: E402
 from mavsdk.plugins.telemetry import FlightMode, LandedState, Telemetry  # noqa: E402
 
-if TYPE_CHECKING:
-    from conftest import Serve
+from tests.support.ports import free_port  # noqa: E402
+from tests.support.processes import Serve  # noqa: E402
 
 pytestmark = pytest.mark.realtime
 
@@ -26,7 +26,7 @@ pytestmark = pytest.mark.realtime
 @pytest.fixture
 def px4_port(serve: Serve) -> int:
     """A PX4-persona simbridge sending to a free port (its offboard-API link)."""
-    port = serve.free_port()
+    port = free_port(socket.SOCK_DGRAM)
     serve.start("--mavlink", f"udpout:127.0.0.1:{port}", "--no-gcs", "--video-port", "0",
                 "--controller", "px4", "--takeoff-alt", "0.6")
     return port

@@ -1,7 +1,7 @@
 """The PX4 and ArduPilot personas and the camera component, in process on simulated time.
 
-Messages go through real MAVLink 2 packing and parsing (a fake link packs what the vehicle sends
-and parses what the "client" sends), but no socket is opened: these run in milliseconds.
+Messages go through real MAVLink 2 packing and parsing (tests/support/mavlink_loopback.py), but
+no socket is opened: these run in milliseconds.
 """
 
 from __future__ import annotations
@@ -20,50 +20,11 @@ from simbridge.mavlink.common import Persona
 from simbridge.mavlink.px4 import Px4Persona
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.sensors.camera import CameraParams
+from tests.support.mavlink_loopback import LoopbackLink
 
 CLIENT = (255, 190)  # a GCS-like client: sysid 255, compid 190
 AUTO_LOITER, AUTO_TAKEOFF, OFFBOARD, AUTO_LAND = 50593792, 33816576, 393216, 100925440
 URL = "http://127.0.0.1:8090/stream.mjpg"
-
-
-class FakeLink:
-    """A link without a socket: everything crosses real MAVLink 2 packing and parsing."""
-
-    def __init__(self, name: str = "fake", profile: str = "onboard") -> None:
-        self.name, self.profile = name, profile
-        self._client = mav.MAVLink(None, srcSystem=CLIENT[0], srcComponent=CLIENT[1])
-        self._vehicle = mav.MAVLink(None, srcSystem=1, srcComponent=1)
-        self._rx = mav.MAVLink(None)
-        self._rx.robust_parsing = True
-        self._tx = mav.MAVLink(None)
-        self.inbox: list[mav.MAVLink_message] = []
-        self.sent: list[mav.MAVLink_message] = []
-
-    def inject(self, msg: mav.MAVLink_message, src: tuple[int, int] = CLIENT) -> None:
-        self._client.srcSystem, self._client.srcComponent = src
-        buf = msg.pack(self._client)
-        self._client.seq = (self._client.seq + 1) % 256
-        self.inbox.extend(self._rx.parse_buffer(buf) or [])
-
-    def poll(self) -> list[mav.MAVLink_message]:
-        out, self.inbox = self.inbox, []
-        return out
-
-    def send(self, msg: mav.MAVLink_message, compid: int) -> None:
-        self._vehicle.srcComponent = compid
-        self.sent.extend(self._tx.parse_buffer(msg.pack(self._vehicle)) or [])
-
-    def send_raw(self, buf: bytes) -> None:
-        self.sent.extend(self._tx.parse_buffer(buf) or [])
-
-    def close(self) -> None:
-        pass
-
-    def take(self, kind: str) -> list[mav.MAVLink_message]:
-        """Sent messages of one type, forgetting everything sent so far."""
-        out = [m for m in self.sent if m.get_type() == kind]
-        self.sent = []
-        return out
 
 
 class Sim:
@@ -75,7 +36,7 @@ class Sim:
         self.persona: Persona = (
             Px4Persona(self.ap) if persona == "px4" else ArduPilotPersona(self.ap, **persona_kwargs)
         )
-        self.link = FakeLink()
+        self.link = LoopbackLink(peer=CLIENT)
         self.camera = CameraComponent(CameraParams(), URL)
         self.server = MavlinkServer(self.persona, [self.link], self.camera)
         self.k = 0
@@ -419,7 +380,7 @@ def test_ardupilot_ignores_targets_outside_guided() -> None:
 def test_messages_are_forwarded_between_links_as_ardupilot_routes() -> None:
     """A camera on one link, a companion on another: each hears the other through the vehicle."""
     ap = Autopilot(AutopilotRules.ardupilot(), "px4")
-    companion_link, camera_link = FakeLink("serial0"), FakeLink("serial1")
+    companion_link, camera_link = LoopbackLink("serial0"), LoopbackLink("serial1")
     server = MavlinkServer(ArduPilotPersona(ap), [companion_link, camera_link])
     camera_src, companion_src = (1, 100), (1, 195)
     camera_link.inject(mav.MAVLink_heartbeat_message(30, 8, 0, 0, 0, 3), src=camera_src)

@@ -9,15 +9,15 @@ import subprocess
 import time
 from collections.abc import Callable
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import cv2
 import numpy as np
 import pytest
 from pymavlink import mavutil
 
-if TYPE_CHECKING:
-    from conftest import Serve
+from tests.support.ports import free_port
+from tests.support.processes import Serve
 
 pytestmark = pytest.mark.realtime
 
@@ -36,7 +36,7 @@ def spawn(serve: Serve) -> Callable[..., Vehicle]:
     """Start simbridge (PX4 persona, link to a free port)."""
 
     def start(*extra: str) -> Vehicle:
-        port, video_port = serve.free_port(), serve.free_port(socket.SOCK_STREAM)
+        port, video_port = free_port(socket.SOCK_DGRAM), free_port()
         proc = serve.start("--mavlink", f"udpout:127.0.0.1:{port}", "--no-gcs",
                            "--video-port", str(video_port), "--controller", "px4", *extra)
         return Vehicle(proc, port, video_port)

@@ -1,9 +1,8 @@
-"""The simulated Mambo and its position controllers: physics sanity, presets, limits, cost."""
+"""The simulated Mambo and its position controllers: physics sanity, presets, limits."""
 
 from __future__ import annotations
 
 import math
-import time
 
 import pytest
 
@@ -242,18 +241,3 @@ def test_200_hz_matches_a_2_khz_reference(preset: str) -> None:
     ref = fly(preset, (1.0, 0.5, -1.5), seconds=4.0, rate_hz=2000)[9::10]
     run = fly(preset, (1.0, 0.5, -1.5), seconds=4.0, rate_hz=200)
     assert max(math.dist(a[:3], b[:3]) for a, b in zip(run, ref, strict=True)) < 0.006
-
-
-@pytest.mark.parametrize("preset", ["simulink", "px4"])
-def test_microseconds_per_physics_and_control_step(preset: str) -> None:
-    params = MamboParams()
-    v = hovering(params, (0.0, 0.0, -1.0))
-    c = PositionController.create(preset, params)
-    target = (0.5, 0.2, -1.0)
-    n = 20000
-    t0 = time.perf_counter()
-    for _ in range(n):
-        v.step(DT, c.update(DT, v, target, 0.0))
-    us = (time.perf_counter() - t0) / n * 1e6
-    print(f"\n{preset}: {us:.1f} us per physics + control step")
-    assert math.isfinite(v.n_m)

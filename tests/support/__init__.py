@@ -1,0 +1,1 @@
+"""Helpers and fakes shared by the tests (fixtures live in the conftest.py files)."""
