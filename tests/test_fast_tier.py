@@ -19,10 +19,14 @@ TEST = "tests/demo.py::test_demo"
 def test_a_socket_outside_the_realtime_tier_fails_naming_the_test() -> None:
     with guard(TEST) as seen:
         with pytest.raises(WallClockOrSocketError, match=f"{TEST} opened a socket.*realtime"):
-            socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
-        with pytest.raises(WallClockOrSocketError, match="opened a socket"):
-            socket.socketpair()
-    assert len(seen) == 2  # recorded too: caught and swallowed, it still fails the test
+            socket.socket(socket.AF_INET, socket.SOCK_DGRAM)  # stopped before the system call
+        assert len(seen) == 1  # recorded too: caught and swallowed, it still fails the test
+
+
+@pytest.mark.realtime  # the pair exists before the guard hears of it
+def test_a_socket_pair_is_caught_too() -> None:
+    with guard(TEST), pytest.raises(WallClockOrSocketError, match="opened a socket"):
+        socket.socketpair()
 
 
 def test_a_process_outside_the_realtime_tier_fails() -> None:
@@ -43,7 +47,7 @@ def test_sleeping_on_the_wall_clock_fails_and_yielding_does_not() -> None:
     assert len(seen) == 2
 
 
-def test_threads_the_test_starts_are_watched_and_older_ones_are_not() -> None:
+def test_threads_the_test_starts_are_watched() -> None:
     caught: list[str] = []
 
     def nap() -> None:
@@ -57,6 +61,10 @@ def test_threads_the_test_starts_are_watched_and_older_ones_are_not() -> None:
         thread.start()
         thread.join()
     assert caught and seen == caught
+
+
+@pytest.mark.realtime  # the older thread really sleeps
+def test_threads_older_than_the_test_are_not_watched() -> None:
     go, napped = threading.Event(), threading.Event()
 
     def nap_later() -> None:

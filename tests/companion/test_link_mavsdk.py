@@ -4,7 +4,6 @@ against the tiny fake vehicle of tests/support/fake_vehicle.py."""
 from __future__ import annotations
 
 import socket
-import time
 from collections.abc import Iterator
 
 import pytest
@@ -59,10 +58,7 @@ def test_mavsdk_reads_telemetry_and_sends_position_yaw_setpoints(
     assert sample.telemetry.position_ned_m == pytest.approx((1.0, 2.0, -0.5))
     assert sample.telemetry.yaw_rad == pytest.approx(0.25, abs=1e-3)
     link.send_setpoint(Setpoint(1.5, -0.5, -1.1, 0.3))
-    deadline = time.monotonic() + 2.0
-    while not vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED") and time.monotonic() < deadline:
-        time.sleep(0.01)
-    sp = vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")[0]
+    sp = vehicle.first("SET_POSITION_TARGET_LOCAL_NED")
     assert sp.coordinate_frame == M.MAV_FRAME_LOCAL_NED and sp.type_mask == 0x09F8
     assert (sp.x, sp.y, sp.z) == pytest.approx((1.5, -0.5, -1.1))
     assert sp.yaw == pytest.approx(0.3, abs=1e-4)

@@ -68,10 +68,7 @@ def test_setpoints_go_out_as_local_ned_position_and_yaw(px4: tuple[FakeVehicle, 
     vehicle, link = px4
     link.connect(2.0)
     link.send_setpoint(Setpoint(1.5, -0.5, -1.1, 0.3))
-    deadline = time.monotonic() + 2.0
-    while not vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED") and time.monotonic() < deadline:
-        time.sleep(0.01)
-    sp = vehicle.of_type("SET_POSITION_TARGET_LOCAL_NED")[0]
+    sp = vehicle.first("SET_POSITION_TARGET_LOCAL_NED")
     assert (sp.target_system, sp.target_component) == (1, 1)
     assert sp.coordinate_frame == M.MAV_FRAME_LOCAL_NED and sp.type_mask == 0x09F8
     assert (sp.x, sp.y, sp.z, sp.yaw) == pytest.approx((1.5, -0.5, -1.1, 0.3))

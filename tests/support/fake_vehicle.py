@@ -117,6 +117,15 @@ class FakeVehicle:
     def of_type(self, kind: str) -> list[Any]:
         return [m for m in list(self.received) if m.get_type() == kind]
 
+    def first(self, kind: str, timeout_s: float = 2.0) -> Any:
+        """The first message of ``kind`` received, waiting up to ``timeout_s`` for it."""
+        deadline = time.monotonic() + timeout_s
+        while not self.of_type(kind) and time.monotonic() < deadline:
+            time.sleep(0.01)
+        got = self.of_type(kind)
+        assert got, f"no {kind} within {timeout_s} s"
+        return got[0]
+
 
 @contextmanager
 def vehicle_and_link(make_link: Callable[[str], LinkT], autopilot: int = M.MAV_AUTOPILOT_PX4,
