@@ -1,8 +1,5 @@
-"""The PX4 and ArduPilot personas and the camera component, in process on simulated time.
-
-Messages go through real MAVLink 2 packing and parsing (tests/support/mavlink_loopback.py), but
-no socket is opened: these run in milliseconds.
-"""
+"""The PX4 and ArduPilot personas and the camera component, in process on simulated time: real
+MAVLink 2 packing and parsing, no socket (tests/support/mavlink_loopback.py)."""
 
 from __future__ import annotations
 

@@ -5,9 +5,10 @@ While :func:`guard` is active, creating, binding or connecting a socket, startin
 (``subprocess``, ``os.fork``, ``os.posix_spawn``, ``os.exec*``, ``os.system``), ``time.sleep``
 with a positive duration and ``threading.Event.wait`` with a positive timeout on an unset
 event raise :class:`WallClockOrSocketError` naming the test. Sockets and processes are caught
-with an audit hook (every way Python opens them passes one), sleeps by patching the functions.
-Threads that were running before the test began (left over from an earlier realtime test) are
-not watched.
+with an audit hook (every way Python opens them passes one), sleeps by patching the functions
+(so a ``time.sleep`` bound before the test, as a default argument, goes unseen; so do sockets
+opened in C, as OpenCV's FFmpeg does for a URL). Threads that were running before the test
+began (left over from an earlier realtime test) are not watched.
 """
 
 from __future__ import annotations
@@ -28,6 +29,7 @@ _AUDITED = {
     "os.fork": "forked a process",
     "os.forkpty": "forked a process",
     "os.posix_spawn": "started a process",
+    "os.spawn": "started a process",
     "os.exec": "replaced the process",
     "os.system": "started a process",
 }
