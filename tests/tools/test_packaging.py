@@ -59,6 +59,7 @@ def test_every_package_folder_is_packaged() -> None:
     assert names == set(config["packages"])
 
 
+@pytest.mark.realtime  # starts the installed command as a process
 def test_an_installed_command_runs() -> None:
     command = Path(sys.executable).with_name("redline-flight-metrics")
     assert command.exists(), REINSTALL
