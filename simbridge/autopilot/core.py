@@ -22,8 +22,10 @@ import numpy as np
 from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules, EstimateNoise
 from simbridge.autopilot.telemetry import AutopilotEvent, VehicleTelemetry
-from simbridge.vehicle.controller import ControllerParams, PositionController
-from simbridge.vehicle.quadrotor import MamboParams, Quadrotor, euler_from_quaternion
+from simbridge.vehicle.controller import create_controller
+from simbridge.vehicle.controller_params import ControllerParams
+from simbridge.vehicle.quadrotor import MamboParams, Quadrotor
+from simbridge.vehicle.rotation import euler_from_quaternion, yaw_from_quaternion
 
 log = logging.getLogger(__name__)
 
@@ -96,7 +98,7 @@ class AutopilotCore:
         self.physics_rate_hz = int(physics_rate_hz)
         self.dt_s = 1.0 / self.physics_rate_hz
         self.vehicle = Quadrotor(self.vehicle_params, initial_position_ned_m, initial_yaw_rad)
-        self.controller = PositionController.create(controller, self.vehicle_params)
+        self.controller = create_controller(controller, self.vehicle_params)
         self.home_ned_m: tuple[float, float, float] = self.vehicle.position_ned_m
         self._noise = estimate_noise if estimate_noise is not None else EstimateNoise()
         self._rng = np.random.default_rng(seed)
@@ -162,7 +164,7 @@ class AutopilotCore:
 
     def _current_yaw(self) -> float:
         e = self._est
-        return math.atan2(2.0 * (e.qw * e.qz + e.qx * e.qy), 1.0 - 2.0 * (e.qy**2 + e.qz**2))
+        return yaw_from_quaternion(e.qw, e.qx, e.qy, e.qz)
 
     def _target_yaw(self) -> float:
         if self._mode == FlightMode.OFFBOARD and self._landed != LandedState.TAKEOFF:

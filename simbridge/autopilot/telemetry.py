@@ -7,7 +7,7 @@ from dataclasses import dataclass
 from typing import NamedTuple
 
 from simbridge.autopilot.modes import FlightMode, LandedState, Severity
-from simbridge.vehicle.quadrotor import rotation_from_quaternion
+from simbridge.vehicle.rotation import rotation_from_quaternion
 
 
 class AutopilotEvent(NamedTuple):

@@ -35,7 +35,7 @@ from simbridge.mavlink.server import MavlinkServer
 from simbridge.realtime.loop import RealtimeLoop
 from simbridge.realtime.video import MjpegServer, VideoError
 from simbridge.sensors.camera import Camera, CameraError, CameraParams
-from simbridge.vehicle.controller import CONTROLLER_PRESETS, ControllerError
+from simbridge.vehicle.controller_params import CONTROLLER_PRESETS, ControllerError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams
 from simbridge.world.track import TrackError, random_track, resolve_track
 

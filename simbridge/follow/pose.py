@@ -30,7 +30,7 @@ from typing import Generic, TypeVar
 import numpy as np
 from numpy.typing import NDArray
 
-from simbridge.vehicle.quadrotor import rotation_from_quaternion
+from simbridge.vehicle.rotation import rotation_from_quaternion
 
 Vec3 = tuple[float, float, float]
 Quat = tuple[float, float, float, float]  # (w, x, y, z), body FRD -> local NED

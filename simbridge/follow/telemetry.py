@@ -28,7 +28,7 @@ from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.follow.pose import AttitudeSample, PositionSample, Vec3, normalise
 from simbridge.mavlink.camera_component import Message
-from simbridge.vehicle.quadrotor import quaternion_from_euler, rotation_from_quaternion
+from simbridge.vehicle.rotation import quaternion_from_euler, rotation_from_quaternion
 
 M = mavlink2
 log = logging.getLogger(__name__)

@@ -38,7 +38,7 @@ from simbridge.harness.companion_pilot import CompanionPilot
 from simbridge.lockstep.metrics import FlightRecord, Metrics, compute_metrics, format_table
 from simbridge.lockstep.runner import LockstepParams, fly
 from simbridge.sensors.camera import CameraParams
-from simbridge.vehicle.controller import CONTROLLER_PRESETS
+from simbridge.vehicle.controller_params import CONTROLLER_PRESETS
 from simbridge.world.track import Track, TrackError, random_track, resolve_track, track_to_csv
 
 log = logging.getLogger(__name__)

@@ -4,8 +4,9 @@ REQUEST_MESSAGE, parameters, TIMESYNC, home), position targets and STATUSTEXT.
 A persona translates MAVLink to and from :class:`simbridge.autopilot.commands.Autopilot`; the
 subclasses (:mod:`.px4`, :mod:`.ardupilot`) add what differs: heartbeat mode encoding, mode
 switching, take-off semantics, parameter names, default stream rates, AUTOPILOT_VERSION. No
-I/O here: a handler gets a ``reply`` callable (it sends from the autopilot component on the link the request
-came in on) and broadcasts are queued for :class:`simbridge.mavlink.server.MavlinkServer`.
+I/O here: a handler gets a ``reply`` callable (it sends from the autopilot component on the
+link the request came in on) and broadcasts are queued for
+:class:`simbridge.mavlink.server.MavlinkServer`.
 
 Rules kept from the real stacks (MAVLINK.md): every COMMAND_LONG / COMMAND_INT addressed to us
 is acknowledged to its sender, unknown ones with UNSUPPORTED; messages for another system or

@@ -20,6 +20,8 @@ from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Protocol
 
+from simbridge.vehicle.rotation import quaternion_from_euler, yaw_from_quaternion
+
 
 class VehicleError(ValueError):
     """A vehicle parameter or a step argument is out of range."""
@@ -105,44 +107,6 @@ class KinematicState(Protocol):
     p_rad_s: float
     q_rad_s: float
     r_rad_s: float
-
-
-def euler_from_quaternion(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
-    """(roll, pitch, yaw) in rad, ZYX convention, yaw clockwise from north."""
-    roll = math.atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    s = 2.0 * (qw * qy - qz * qx)
-    pitch = math.asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-    yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
-    return roll, pitch, yaw
-
-
-def quaternion_from_euler(
-    roll_rad: float, pitch_rad: float, yaw_rad: float
-) -> tuple[float, float, float, float]:
-    """(w, x, y, z) of the ZYX Euler angles (body -> NED)."""
-    cr, sr = math.cos(roll_rad / 2), math.sin(roll_rad / 2)
-    cp, sp = math.cos(pitch_rad / 2), math.sin(pitch_rad / 2)
-    cy, sy = math.cos(yaw_rad / 2), math.sin(yaw_rad / 2)
-    return (
-        cr * cp * cy + sr * sp * sy,
-        sr * cp * cy - cr * sp * sy,
-        cr * sp * cy + sr * cp * sy,
-        cr * cp * sy - sr * sp * cy,
-    )
-
-
-def rotation_from_quaternion(
-    qw: float, qx: float, qy: float, qz: float
-) -> tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]:
-    """Body -> NED rotation matrix (rows = NED axes) of a unit quaternion."""
-    xx, yy, zz = qx * qx, qy * qy, qz * qz
-    xy, xz, yz = qx * qy, qx * qz, qy * qz
-    wx, wy, wz = qw * qx, qw * qy, qw * qz
-    return (
-        (1.0 - 2.0 * (yy + zz), 2.0 * (xy - wz), 2.0 * (xz + wy)),
-        (2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)),
-        (2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)),
-    )
 
 
 class Mixer:
@@ -389,7 +353,7 @@ class Quadrotor:
                     f = 1.0 - dv / vh
                     vn *= f
                     ve *= f
-                yaw = math.atan2(2.0 * (qw * qz + qx * qy), 1.0 - 2.0 * (qy * qy + qz * qz))
+                yaw = yaw_from_quaternion(qw, qx, qy, qz)
                 qw, qx, qy, qz = math.cos(0.5 * yaw), 0.0, 0.0, math.sin(0.5 * yaw)
                 p = q = r = 0.0
 

@@ -43,7 +43,7 @@ from simbridge.follow.telemetry import (
 )
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.sensors.camera import Camera, CameraParams
-from simbridge.vehicle.quadrotor import euler_from_quaternion, quaternion_from_euler
+from simbridge.vehicle.rotation import euler_from_quaternion, quaternion_from_euler
 from simbridge.world.floor import FloorMap
 from simbridge.world.track import parse_track_csv
 

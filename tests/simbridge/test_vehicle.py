@@ -7,18 +7,15 @@ import time
 
 import pytest
 
-from simbridge.vehicle.controller import (
+from simbridge.vehicle.controller import create_controller
+from simbridge.vehicle.controller_params import (
     CascadeParams,
     ControllerError,
     MinidroneParams,
-    PositionController,
     controller_preset,
 )
-from simbridge.vehicle.quadrotor import (
-    MamboParams,
-    Mixer,
-    Quadrotor,
-    VehicleError,
+from simbridge.vehicle.quadrotor import MamboParams, Mixer, Quadrotor, VehicleError
+from simbridge.vehicle.rotation import (
     euler_from_quaternion,
     quaternion_from_euler,
     rotation_from_quaternion,
@@ -49,7 +46,7 @@ def fly(
     """Fly to ``target``; samples of (n, e, d, horizontal speed, tilt rad, yaw) every step."""
     params = MamboParams()
     v = hovering(params, start)
-    c = PositionController.create(preset, params)
+    c = create_controller(preset, params)
     dt = 1.0 / rate_hz
     out = []
     for _ in range(round(seconds * rate_hz)):
@@ -205,7 +202,7 @@ def test_position_step_simulink_settles_slower_than_px4() -> None:
 def test_simulink_carrot_speed_is_about_p_over_d_times_lead(lead_m: float) -> None:
     params = MamboParams()
     v = hovering(params, (0.0, 0.0, -1.1))
-    c = PositionController.create("simulink", params)
+    c = create_controller("simulink", params)
     for _ in range(round(15.0 * RATE_HZ)):
         v.step(DT, c.update(DT, v, (v.n_m + lead_m, v.e_m, -1.1), 0.0))
     speed = math.hypot(v.vn_m_s, v.ve_m_s)
@@ -248,7 +245,7 @@ def test_200_hz_matches_a_2_khz_reference(preset: str) -> None:
 def test_microseconds_per_physics_and_control_step(preset: str) -> None:
     params = MamboParams()
     v = hovering(params, (0.0, 0.0, -1.0))
-    c = PositionController.create(preset, params)
+    c = create_controller(preset, params)
     target = (0.5, 0.2, -1.0)
     n = 20000
     t0 = time.perf_counter()
