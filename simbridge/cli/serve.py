@@ -22,7 +22,7 @@ from collections.abc import Iterator
 from contextlib import ExitStack, contextmanager
 from types import FrameType
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
 from simbridge.mavlink.ardupilot import ArduPilotPersona

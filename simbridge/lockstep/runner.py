@@ -20,7 +20,7 @@ from typing import Protocol
 import numpy as np
 from numpy.typing import NDArray
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode, LandedState
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
 from simbridge.autopilot.telemetry import VehicleTelemetry

@@ -9,7 +9,7 @@ Layers, outside in:
   and each link's telemetry streams;
 * :mod:`.px4`, :mod:`.ardupilot` -- the personas (shared plumbing in :mod:`.common`): mode
   encoding, commands, parameters, stream defaults, position targets, all translated to and from
-  :class:`simbridge.autopilot.commands.Autopilot`;
+  :class:`simbridge.autopilot.autopilot.Autopilot`;
 * :mod:`.camera_component` -- CAMERA_INFORMATION and VIDEO_STREAM_INFORMATION (compid 100);
 * :mod:`.messages`, :mod:`.streams`, :mod:`.params`, :mod:`.geo` -- pure helpers.
 

@@ -23,7 +23,7 @@ from collections.abc import Mapping
 
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
 from simbridge.mavlink.common import CommandArgs, Message, Persona, Reply
 from simbridge.mavlink.geo import Home

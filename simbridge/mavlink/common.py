@@ -1,7 +1,7 @@
 """What every persona shares: command plumbing, the message-protocol microservices (intervals,
 REQUEST_MESSAGE, parameters, TIMESYNC, home), position targets and STATUSTEXT.
 
-A persona translates MAVLink to and from :class:`simbridge.autopilot.commands.Autopilot`; the
+A persona translates MAVLink to and from :class:`simbridge.autopilot.autopilot.Autopilot`; the
 subclasses (:mod:`.px4`, :mod:`.ardupilot`) add what differs: heartbeat mode encoding, mode
 switching, take-off semantics, parameter names, default stream rates, AUTOPILOT_VERSION. No
 I/O here: a handler gets a ``reply`` callable (it sends from the autopilot component on the
@@ -25,7 +25,7 @@ from typing import ClassVar, TypeAlias
 
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, Severity
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.mavlink import messages

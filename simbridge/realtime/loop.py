@@ -28,7 +28,7 @@ from dataclasses import dataclass
 import numpy as np
 from numpy.typing import NDArray
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.sensors.camera import Camera
 

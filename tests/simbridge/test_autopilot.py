@@ -8,7 +8,7 @@ import time
 import numpy as np
 import pytest
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules, EstimateNoise
 from simbridge.autopilot.telemetry import VehicleTelemetry

@@ -12,7 +12,7 @@ import numpy as np
 import pytest
 from pymavlink.dialects.v20 import all as mav
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.cli.main import build_parser
 from simbridge.cli.serve import open_video
 from simbridge.mavlink.link import MavlinkLink

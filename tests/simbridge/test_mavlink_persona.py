@@ -11,7 +11,7 @@ import math
 import pytest
 from pymavlink.dialects.v20 import all as mav
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotRules
 from simbridge.mavlink.ardupilot import ArduPilotPersona

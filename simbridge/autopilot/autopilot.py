@@ -1,0 +1,392 @@
+"""The simulated autopilot: arming, modes, take-off, landing, failsafes, on an injected clock.
+
+Every method takes the time ``t_s`` from the caller (wall clock in real time, simulated clock in
+lockstep runs); nothing here reads a clock or sleeps, so one seed gives one trajectory, bit for
+bit. The MAVLink personas (PX4, ArduPilot Copter) only translate messages to and from this class;
+:class:`~simbridge.autopilot.rules.AutopilotRules` holds where the two stacks differ
+(docs/mavlink.md). The :class:`Autopilot` owns the flight state (armed, mode, landed state,
+failsafe) and its transitions; its parts keep the rest: the estimate (:mod:`.estimate`), the
+setpoints each mode flies (:mod:`.targets`), the offboard stream (:mod:`.offboard`), touch-down
+detection (:mod:`.landing`), auto-disarm (:mod:`.disarm`) and the messages (:mod:`.events`).
+
+The physics rate and its arithmetic are in :mod:`.physics_rate`.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+from simbridge.autopilot.disarm import AutoDisarm
+from simbridge.autopilot.estimate import NoisyEstimator
+from simbridge.autopilot.events import EventLog
+from simbridge.autopilot.landing import LIFTOFF_HEIGHT_M, TouchdownDetector
+from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
+from simbridge.autopilot.offboard import SetpointStream
+from simbridge.autopilot.physics_rate import (
+    DEFAULT_PHYSICS_RATE_HZ,
+    checked_physics_rate,
+    steps_in,
+)
+from simbridge.autopilot.rules import AutopilotError, AutopilotRules, EstimateNoise
+from simbridge.autopilot.targets import Setpoints, Vec3
+from simbridge.autopilot.telemetry import AutopilotEvent, VehicleTelemetry
+from simbridge.vehicle.controller import create_controller
+from simbridge.vehicle.controller_params import ControllerParams
+from simbridge.vehicle.quadrotor import MamboParams, Quadrotor
+from simbridge.vehicle.rotation import euler_from_quaternion, yaw_from_quaternion
+
+_IDLE = (0.0, 0.0, 0.0, 0.0)
+
+
+class Autopilot:
+    """Vehicle + controller + flight-mode rules, stepped at a fixed physics rate."""
+
+    def __init__(
+        self,
+        rules: AutopilotRules | None = None,
+        controller: ControllerParams | str = "simulink",
+        vehicle: MamboParams | None = None,
+        *,
+        physics_rate_hz: int = DEFAULT_PHYSICS_RATE_HZ,
+        initial_position_ned_m: Sequence[float] = (0.0, 0.0, 0.0),
+        initial_yaw_rad: float = 0.0,
+        estimate_noise: EstimateNoise | None = None,
+        seed: int = 0,
+        t0_s: float = 0.0,
+    ) -> None:
+        self.physics_rate_hz = checked_physics_rate(physics_rate_hz)
+        self.rules = rules if rules is not None else AutopilotRules.px4()
+        self.vehicle_params = vehicle if vehicle is not None else MamboParams()
+        self.dt_s = 1.0 / self.physics_rate_hz
+        self.vehicle = Quadrotor(self.vehicle_params, initial_position_ned_m, initial_yaw_rad)
+        self.controller = create_controller(controller, self.vehicle_params)
+        self.home_ned_m: Vec3 = self.vehicle.position_ned_m
+        noise = estimate_noise if estimate_noise is not None else EstimateNoise()
+        self._estimator = NoisyEstimator(noise, self.dt_s, seed)
+        self._est = self._estimator.state
+        self._setpoints = Setpoints(self.rules, self.dt_s, self.home_ned_m, initial_yaw_rad)
+        self._stream = SetpointStream(self.rules)
+        self._touchdown = TouchdownDetector(self.rules.land_detect_s)
+        self._auto_disarm = AutoDisarm(self.rules)
+        self._events = EventLog()
+        self._t_s = float(t0_s)
+        self._armed = False
+        self._mode = FlightMode.HOLD
+        self._landed = LandedState.ON_GROUND if self.vehicle.on_ground else LandedState.IN_AIR
+        self._failsafe: str | None = None
+        self._refusal: str | None = None
+        self._target: Vec3 | None = None
+        self._target_yaw = self._setpoints.yaw
+        self._tel_cache: VehicleTelemetry | None = None
+        self._truth_cache: VehicleTelemetry | None = None
+        self._estimator.update(self.vehicle)
+
+    # ----------------------------------------------------------------- state
+    @property
+    def t_s(self) -> float:
+        """The time of the last step (or of construction)."""
+        return self._t_s
+
+    @property
+    def armed(self) -> bool:
+        return self._armed
+
+    @property
+    def mode(self) -> FlightMode:
+        return self._mode
+
+    @property
+    def landed_state(self) -> LandedState:
+        return self._landed
+
+    @property
+    def failsafe_reason(self) -> str | None:
+        """Why the last failsafe fired; cleared by the next accepted command."""
+        return self._failsafe
+
+    @property
+    def refusal_reason(self) -> str | None:
+        """Why the last command was refused (None after an accepted one)."""
+        return self._refusal
+
+    @property
+    def events(self) -> tuple[AutopilotEvent, ...]:
+        """Pending human messages, oldest first (not drained)."""
+        return self._events.pending
+
+    def pop_events(self) -> list[AutopilotEvent]:
+        """Pending human messages, oldest first; empties the queue."""
+        return self._events.pop()
+
+    def steps_per_period(self, period_s: float) -> int:
+        """Physics steps in ``period_s``; raises if the period is not a whole number of steps."""
+        return steps_in(period_s, self.physics_rate_hz)
+
+    # ----------------------------------------------------------------- commands
+    def arm(self, t_s: float) -> CommandResult:
+        """Arm the motors (only on the floor); the pre-flight auto-disarm timer starts."""
+        if self._armed:
+            return self._accept()
+        if self._landed != LandedState.ON_GROUND:
+            return self._refuse(t_s, CommandResult.DENIED, "Arming denied: vehicle is not landed")
+        self._armed = True
+        self._auto_disarm.armed(t_s)
+        self._say(t_s, Severity.INFO, "Armed")
+        return self._accept()
+
+    def disarm(self, t_s: float, force: bool = False) -> CommandResult:
+        """Stop the motors; in the air only with ``force`` (the vehicle then falls)."""
+        if not self._armed:
+            return self._accept()
+        if self._landed != LandedState.ON_GROUND and not force:
+            return self._refuse(
+                t_s, CommandResult.DENIED,
+                "Disarming denied: not landed (land first, or force-disarm to cut the motors)",
+            )  # fmt: skip
+        if self._landed == LandedState.ON_GROUND:
+            self._disarm(t_s, "Disarmed", Severity.INFO)
+        else:
+            self._disarm(t_s, "Disarmed in flight (forced): motors stopped", Severity.CRITICAL)
+        return self._accept()
+
+    def takeoff(self, t_s: float, altitude_m: float | None = None) -> CommandResult:
+        """Climb to ``altitude_m`` above the floor (None/NaN: the rules' take-off altitude)."""
+        r = self.rules
+        alt = r.takeoff_altitude_m if altitude_m is None or math.isnan(altitude_m) else altitude_m
+        if not self._armed:
+            return self._refuse(t_s, r.takeoff_refusal, "Takeoff denied: arm the vehicle first")
+        if self._landed != LandedState.ON_GROUND:
+            return self._refuse(t_s, r.takeoff_refusal, "Takeoff denied: already flying")
+        if r.takeoff_in_offboard and self._mode != FlightMode.OFFBOARD:
+            return self._refuse(
+                t_s, r.takeoff_refusal, "Takeoff denied: switch to GUIDED (offboard) mode first"
+            )
+        if not (math.isfinite(alt) and 0.1 <= alt <= 10.0):
+            return self._refuse(
+                t_s, r.takeoff_refusal,
+                f"Takeoff denied: altitude {alt} m must be 0.1..10 m above the floor",
+            )  # fmt: skip
+        self._setpoints.take_off_here(self._est, alt, self.vehicle.d_m, self._current_yaw())
+        self._landed = LandedState.TAKEOFF
+        if not r.takeoff_in_offboard:
+            self._mode = FlightMode.TAKEOFF
+        self._say(t_s, Severity.INFO, f"Takeoff to {alt:.2f} m")
+        return self._accept(clear_failsafe=True)
+
+    def land(self, t_s: float) -> CommandResult:
+        """Descend at the rules' land speed, holding the current north/east."""
+        self._enter_land()
+        return self._accept(clear_failsafe=True)
+
+    def set_mode(self, t_s: float, mode: FlightMode) -> CommandResult:
+        """Switch mode. OFFBOARD may need a setpoint stream first (see :attr:`refusal_reason`);
+        TAKEOFF and LAND are :meth:`takeoff` and :meth:`land`; HOLD holds the current position."""
+        if mode == FlightMode.TAKEOFF:
+            return self.takeoff(t_s, None)
+        if mode == FlightMode.LAND:
+            return self.land(t_s)
+        if mode == FlightMode.HOLD:
+            self._enter_hold()
+            return self._accept(clear_failsafe=True)
+        if self._mode == FlightMode.OFFBOARD:
+            return self._accept()
+        r = self.rules
+        if r.offboard_requires_stream and not self._stream.streaming(t_s):
+            return self._refuse(
+                t_s,
+                CommandResult.TEMPORARILY_REJECTED,
+                f"Offboard refused: stream position setpoints at > {r.offboard_stream_rate_hz:g} "
+                f"Hz for {r.offboard_stream_window_s:g} s before switching "
+                f"(got {self._stream.count} in the last {r.offboard_stream_window_s:g} s)",
+            )
+        self._leave_takeoff()
+        if not r.offboard_uses_streamed_target:
+            self._setpoints.offboard_here(self._est, self._current_yaw())
+        self._mode = FlightMode.OFFBOARD
+        return self._accept(clear_failsafe=True)
+
+    def set_position_target(
+        self, t_s: float, north_m: float, east_m: float, down_m: float, yaw_rad: float | None = None
+    ) -> bool:
+        """An OFFBOARD target (NED, yaw None/NaN: keep). Counts as proof of life in any mode.
+
+        Returns False when the target is not finite (it is dropped, with a warning event).
+        """
+        if not (math.isfinite(north_m) and math.isfinite(east_m) and math.isfinite(down_m)):
+            self._say(t_s, Severity.WARNING, "Position target with NaN/inf dropped")
+            return False
+        self._stream.record(t_s)
+        if not self.rules.offboard_uses_streamed_target and self._mode != FlightMode.OFFBOARD:
+            return True  # ArduPilot: ignored outside GUIDED
+        if self.rules.takeoff_in_offboard and self._landed == LandedState.TAKEOFF:
+            return True  # ArduPilot: the guided take-off finishes first
+        sp = self._setpoints
+        sp.offboard = (float(north_m), float(east_m), float(down_m))
+        if yaw_rad is not None and math.isfinite(yaw_rad):
+            sp.offboard_yaw = float(yaw_rad)
+        return True
+
+    # ----------------------------------------------------------------- stepping
+    def step(self, t_s: float) -> None:
+        """Advance one fixed physics step (``dt_s``). ``t_s`` stamps the step on the caller's
+        clock (non-decreasing); the rules' timers (failsafe, land detection, auto-disarm) use it."""
+        if t_s < self._t_s:
+            raise AutopilotError(f"step at t_s={t_s} is before the last step at {self._t_s}")
+        self._t_s = t_s
+        if self._mode == FlightMode.OFFBOARD and self._armed and self._stream.lost(t_s):
+            self._offboard_lost(t_s)
+        self._tel_cache = self._truth_cache = None
+        target = self._setpoints.target(self._mode, self._landed) if self._armed else None
+        yaw = self._setpoints.target_yaw(self._mode, self._landed)
+        if target is not None:
+            cmd = self.controller.update(self.dt_s, self._est, target, yaw)
+        else:
+            cmd = _IDLE
+            self.controller.reset()
+        self._target = target
+        self._target_yaw = yaw
+        self.vehicle.step(self.dt_s, cmd)
+        self._estimator.update(self.vehicle)
+        self._update_landed(t_s, target)
+        if self._armed and target is None and self._landed == LandedState.ON_GROUND:
+            text = self._auto_disarm.due(t_s)
+            if text is not None:
+                self._disarm(t_s, text, Severity.INFO)
+        else:
+            self._auto_disarm.stop()
+
+    def telemetry(self) -> VehicleTelemetry:
+        """What the autopilot reports: its (possibly noisy) estimate and its state.
+
+        The snapshot is built once per step (and after each command) and then shared.
+        """
+        if self._tel_cache is None:
+            e = self._est
+            self._tel_cache = self._snapshot(
+                (e.n_m, e.e_m, e.d_m),
+                (e.vn_m_s, e.ve_m_s, e.vd_m_s),
+                (e.qw, e.qx, e.qy, e.qz),
+                (e.p_rad_s, e.q_rad_s, e.r_rad_s),
+            )
+        return self._tel_cache
+
+    def ground_truth(self) -> VehicleTelemetry:
+        """The same snapshot from the true state (for the camera, metrics and tests)."""
+        if self._truth_cache is None:
+            v = self.vehicle
+            self._truth_cache = self._snapshot(
+                v.position_ned_m, v.velocity_ned_m_s, v.quaternion, v.body_rates_rad_s
+            )
+        return self._truth_cache
+
+    # ----------------------------------------------------------------- transitions
+    def _update_landed(self, t_s: float, target: Vec3 | None) -> None:
+        v = self.vehicle
+        landed = self._landed
+        if landed == LandedState.ON_GROUND:
+            if target is not None and v.d_m < -LIFTOFF_HEIGHT_M:
+                self._landed = LandedState.IN_AIR
+                self._auto_disarm.flew_since_arm = True
+            return
+        if landed == LandedState.TAKEOFF:
+            if not self._armed:
+                self._landed = LandedState.IN_AIR
+            else:
+                if v.d_m < -LIFTOFF_HEIGHT_M:
+                    self._auto_disarm.flew_since_arm = True
+                if self._setpoints.climbed(self._est.d_m):
+                    self._take_off_done(t_s)
+                return
+        self._landed = LandedState.LANDING if self._mode == FlightMode.LAND else LandedState.IN_AIR
+        if self._touchdown.landed(t_s, v, target):
+            self._landed = LandedState.ON_GROUND
+            self._auto_disarm.landed(t_s)
+            self._say(t_s, Severity.INFO, "Landing detected")
+
+    def _take_off_done(self, t_s: float) -> None:
+        sp = self._setpoints
+        n, e, d_goal = sp.takeoff
+        self._landed = LandedState.IN_AIR
+        if self.rules.takeoff_in_offboard:
+            sp.offboard = (n, e, d_goal)
+            sp.offboard_yaw = sp.yaw
+        else:
+            self._mode = FlightMode.HOLD
+            sp.hold = (n, e, d_goal)
+        self._say(t_s, Severity.INFO, f"Takeoff complete at {-d_goal:.2f} m")
+
+    def _leave_takeoff(self) -> None:
+        """A mode change interrupts a climb: the vehicle is just flying (or still on the floor)."""
+        if self._landed == LandedState.TAKEOFF:
+            on_floor = self.vehicle.d_m > -LIFTOFF_HEIGHT_M
+            self._landed = LandedState.ON_GROUND if on_floor else LandedState.IN_AIR
+
+    def _enter_hold(self) -> None:
+        self._leave_takeoff()
+        self._setpoints.hold_here(self._est, self._current_yaw())
+        self._mode = FlightMode.HOLD
+
+    def _enter_land(self) -> None:
+        self._leave_takeoff()
+        self._setpoints.land_here(self._est, self._current_yaw())
+        self._mode = FlightMode.LAND
+        if self._landed == LandedState.IN_AIR:
+            self._landed = LandedState.LANDING
+
+    def _offboard_lost(self, t_s: float) -> None:
+        self._failsafe = "offboard setpoints lost"
+        self._say(t_s, Severity.CRITICAL, self._stream.loss_text(t_s))
+        if self.rules.offboard_loss_action == FlightMode.LAND:
+            self._enter_land()
+        else:
+            self._enter_hold()
+
+    def _disarm(self, t_s: float, text: str, severity: Severity) -> None:
+        self._armed = False
+        self._auto_disarm.stop()
+        self._leave_takeoff()
+        self._say(t_s, severity, text)
+
+    # ----------------------------------------------------------------- helpers
+    def _current_yaw(self) -> float:
+        e = self._est
+        return yaw_from_quaternion(e.qw, e.qx, e.qy, e.qz)
+
+    def _accept(self, clear_failsafe: bool = False) -> CommandResult:
+        self._tel_cache = self._truth_cache = None
+        self._refusal = None
+        if clear_failsafe:
+            self._failsafe = None
+        return CommandResult.ACCEPTED
+
+    def _refuse(self, t_s: float, result: CommandResult, text: str) -> CommandResult:
+        self._refusal = text
+        self._say(t_s, Severity.WARNING, text)
+        return result
+
+    def _say(self, t_s: float, severity: Severity, text: str) -> None:
+        self._tel_cache = self._truth_cache = None
+        self._events.say(t_s, severity, text)
+
+    def _snapshot(
+        self, pos: Vec3, vel: Vec3, quat: tuple[float, float, float, float], rates: Vec3
+    ) -> VehicleTelemetry:
+        roll, pitch, yaw = euler_from_quaternion(*quat)
+        return VehicleTelemetry(
+            t_s=self._t_s,
+            position_ned_m=pos,
+            velocity_ned_m_s=vel,
+            roll_rad=roll,
+            pitch_rad=pitch,
+            yaw_rad=yaw,
+            quaternion=quat,
+            body_rates_rad_s=rates,
+            motor_thrusts_n=self.vehicle.thrusts_n,
+            landed_state=self._landed,
+            armed=self._armed,
+            mode=self._mode,
+            failsafe_reason=self._failsafe,
+            target_position_ned_m=self._target,
+            target_yaw_rad=self._target_yaw,
+        )

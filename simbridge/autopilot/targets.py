@@ -1,0 +1,86 @@
+"""What each flight mode flies: the setpoints the commands set (from the estimate) and the
+position target of every step (the take-off climb and the landing descent are ramps)."""
+
+from __future__ import annotations
+
+from simbridge.autopilot.estimate import EstimatedState
+from simbridge.autopilot.landing import LIFTOFF_HEIGHT_M
+from simbridge.autopilot.modes import FlightMode, LandedState
+from simbridge.autopilot.rules import AutopilotRules
+
+TAKEOFF_ACCEPT_M = 0.05  # take-off done within this of the target altitude (ours)
+LAND_SETPOINT_BELOW_FLOOR_M = 0.3  # LAND pushes the setpoint this far below the floor (ours)
+
+Vec3 = tuple[float, float, float]
+
+
+class Setpoints:
+    """The per-mode setpoints (NED, m; yaw rad)."""
+
+    def __init__(self, rules: AutopilotRules, dt_s: float, start: Vec3, yaw_rad: float) -> None:
+        self.rules = rules
+        self.dt_s = dt_s
+        n, e, d = start
+        self.yaw = float(yaw_rad)  # HOLD, TAKEOFF and LAND fly this yaw
+        self.hold = start
+        self.offboard = start
+        self.offboard_yaw = self.yaw
+        self.takeoff = start  # (north, east, target down); the climb ramps toward it
+        self.climb_d = d
+        self.land_ne = (n, e)
+        self.descend_d = d
+
+    def hold_here(self, est: EstimatedState, yaw_rad: float) -> None:
+        self.hold = (est.n_m, est.e_m, min(0.0, est.d_m))
+        self.yaw = yaw_rad
+
+    def land_here(self, est: EstimatedState, yaw_rad: float) -> None:
+        self.land_ne = (est.n_m, est.e_m)
+        self.descend_d = min(0.0, est.d_m)
+        self.yaw = yaw_rad
+
+    def take_off_here(
+        self, est: EstimatedState, altitude_m: float, vehicle_d_m: float, yaw_rad: float
+    ) -> None:
+        self.takeoff = (est.n_m, est.e_m, -altitude_m)
+        self.climb_d = min(0.0, vehicle_d_m)
+        self.yaw = yaw_rad
+
+    def offboard_here(self, est: EstimatedState, yaw_rad: float) -> None:
+        self.offboard = (est.n_m, est.e_m, min(0.0, est.d_m))
+        self.offboard_yaw = yaw_rad
+
+    def climbed(self, est_d_m: float) -> bool:
+        """The climb has reached the take-off altitude, and the estimate is near it."""
+        d_goal = self.takeoff[2]
+        return not (self.climb_d > d_goal or abs(est_d_m - d_goal) > TAKEOFF_ACCEPT_M)
+
+    def target(self, mode: FlightMode, landed: LandedState) -> Vec3 | None:
+        """This step's position target while armed; None = motors idle. Advances the ramps."""
+        rules, dt = self.rules, self.dt_s
+        if landed == LandedState.TAKEOFF:
+            n, e, d_goal = self.takeoff
+            self.climb_d = max(d_goal, self.climb_d - rules.takeoff_speed_m_s * dt)
+            return (n, e, self.climb_d)
+        if mode == FlightMode.LAND:
+            if landed == LandedState.ON_GROUND:
+                return None
+            self.descend_d = min(
+                LAND_SETPOINT_BELOW_FLOOR_M, self.descend_d + rules.land_speed_m_s * dt
+            )
+            return (self.land_ne[0], self.land_ne[1], self.descend_d)
+        if mode == FlightMode.OFFBOARD:
+            sp = self.offboard
+            if landed == LandedState.ON_GROUND and not (
+                rules.offboard_can_takeoff and sp[2] < -LIFTOFF_HEIGHT_M
+            ):
+                return None
+            return sp
+        if landed == LandedState.ON_GROUND:
+            return None
+        return self.hold
+
+    def target_yaw(self, mode: FlightMode, landed: LandedState) -> float:
+        if mode == FlightMode.OFFBOARD and landed != LandedState.TAKEOFF:
+            return self.offboard_yaw
+        return self.yaw
