@@ -25,12 +25,12 @@ from types import FrameType
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
-from simbridge.mavlink.ardupilot import ArduPilotPersona
+from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.common import Persona
 from simbridge.mavlink.geo import Home, parse_home
 from simbridge.mavlink.link import LinkError, MavlinkLink
-from simbridge.mavlink.px4 import Px4Persona
+from simbridge.mavlink.persona import Persona
+from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.realtime.loop import RealtimeLoop
 from simbridge.realtime.video import MjpegServer, VideoError
@@ -224,9 +224,9 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
         component = CameraComponent(cam_params, video.stream_url, args.sysid)
     persona: Persona
     if args.persona == "ardupilot":
-        persona = ArduPilotPersona(ap, args.home, args.sysid, time.time(), args.stream_rate)
+        persona = ardupilot_persona(ap, args.home, args.sysid, time.time(), args.stream_rate)
     else:
-        persona = Px4Persona(ap, args.home, args.sysid, time.time())
+        persona = px4_persona(ap, args.home, args.sysid, time.time())
     links = []
     for conn, profile in _connections(args):
         link = MavlinkLink(conn, args.sysid, args.bind, profile)

@@ -49,7 +49,8 @@ from simbridge.follow.telemetry import (
     attitude_sample,
     position_sample,
 )
-from simbridge.mavlink.camera_component import CameraComponent, Message, is_camera_command
+from simbridge.mavlink.camera_component import CameraComponent, is_camera_command
+from simbridge.mavlink.messages import Message
 from simbridge.sensors.camera import Camera, CameraError
 
 M = mavlink2

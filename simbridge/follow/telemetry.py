@@ -27,7 +27,7 @@ from dataclasses import dataclass, field
 from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.follow.pose import AttitudeSample, PositionSample, Vec3, normalise
-from simbridge.mavlink.camera_component import Message
+from simbridge.mavlink.messages import Message
 from simbridge.vehicle.rotation import quaternion_from_euler, rotation_from_quaternion
 
 M = mavlink2

@@ -7,30 +7,32 @@ Layers, outside in:
   component sequence numbers, corrupt packets counted and dropped;
 * :mod:`.server` -- routes messages between links and components, sends heartbeats, STATUSTEXT
   and each link's telemetry streams;
-* :mod:`.px4`, :mod:`.ardupilot` -- the personas (shared plumbing in :mod:`.common`): mode
-  encoding, commands, parameters, stream defaults, position targets, all translated to and from
-  :class:`simbridge.autopilot.autopilot.Autopilot`;
+* :mod:`.persona` -- the persona: commands, parameters, streams, position targets, all
+  translated to and from :class:`simbridge.autopilot.autopilot.Autopilot`, with a flight stack
+  (:mod:`.stack`; :mod:`.px4`, :mod:`.ardupilot`) for what differs (mode encoding, take-off,
+  parameter names, stream defaults);
 * :mod:`.camera_component` -- CAMERA_INFORMATION and VIDEO_STREAM_INFORMATION (compid 100);
-* :mod:`.messages`, :mod:`.streams`, :mod:`.params`, :mod:`.geo` -- pure helpers.
+* :mod:`.messages`, :mod:`.statustext`, :mod:`.streams`, :mod:`.params`, :mod:`.geo` -- pure
+  helpers.
 
 The protocol facts followed are in the project's MAVLINK.md; each module says what it imitates.
 """
 
-from simbridge.mavlink.ardupilot import ArduPilotPersona
+from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.common import Persona
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.link import LinkError, MavlinkLink
-from simbridge.mavlink.px4 import Px4Persona
+from simbridge.mavlink.persona import Persona
+from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
 
 __all__ = [
-    "ArduPilotPersona",
     "CameraComponent",
     "Home",
     "LinkError",
     "MavlinkLink",
     "MavlinkServer",
     "Persona",
-    "Px4Persona",
+    "ardupilot_persona",
+    "px4_persona",
 ]

@@ -25,9 +25,11 @@ from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
-from simbridge.mavlink.common import CommandArgs, Message, Persona, Reply
 from simbridge.mavlink.geo import Home
+from simbridge.mavlink.messages import Message, Reply
 from simbridge.mavlink.params import INT8, INT16, INT32, REAL32, Param, ParamEncoding, ParamTable
+from simbridge.mavlink.persona import Persona
+from simbridge.mavlink.stack import CommandArgs, PersonaContext
 from simbridge.mavlink.streams import DATA_STREAM_GROUPS
 
 M = mavlink2
@@ -55,8 +57,24 @@ def mode_name(mode: int) -> str:
     return str(MODE_NAMES.get(mode, f"mode {mode}"))
 
 
-class ArduPilotPersona(Persona):
-    """ArduPilot Copter (see the module docstring)."""
+def _accepted_or_failed(r: CommandResult) -> int:
+    """ArduPilot answers FAILED to whatever it does not accept."""
+    return CommandResult.ACCEPTED if r is CommandResult.ACCEPTED else CommandResult.FAILED
+
+
+def ardupilot_persona(
+    autopilot: Autopilot, home: Home | None = None, sysid: int = 1,
+    unix_time_at_start_s: float = 0.0, initial_stream_rate_hz: float = 0.0,
+) -> Persona:  # fmt: skip
+    """A persona that speaks as ArduPilot Copter for ``autopilot``."""
+    stack = ArduPilotStack(initial_stream_rate_hz)
+    return Persona(stack, autopilot, home, sysid, unix_time_at_start_s)
+
+
+class ArduPilotStack:
+    """ArduPilot Copter (see the module docstring); a
+    :class:`~simbridge.mavlink.stack.FlightStack`. ``initial_stream_rate_hz`` > 0 streams every
+    message at that rate on a fresh link."""
 
     name = "ardupilot"
     mav_autopilot = M.MAV_AUTOPILOT_ARDUPILOTMEGA
@@ -67,18 +85,14 @@ class ArduPilotPersona(Persona):
         M.MAV_FRAME_BODY_OFFSET_NED,
     })
 
-    def __init__(
-        self, autopilot: Autopilot, home: Home | None = None, sysid: int = 1,
-        unix_time_at_start_s: float = 0.0, initial_stream_rate_hz: float = 0.0,
-    ) -> None:
-        super().__init__(autopilot, home, sysid, unix_time_at_start_s)
+    def __init__(self, initial_stream_rate_hz: float = 0.0) -> None:
         self._hold_mode = STABILIZE  # ArduCopter boots in STABILIZE
         self._initial_rate = initial_stream_rate_hz
 
-    def _make_params(self) -> ParamTable:
-        r = self.ap.rules
+    def make_params(self, ap: Autopilot, sysid: int) -> ParamTable:
+        r = ap.rules
         delay = r.disarm_after_land_s if r.disarm_after_land_s is not None else 0.0
-        ctl = self.ap.controller.params
+        ctl = ap.controller.params
         return ParamTable(
             [
                 Param("DISARM_DELAY", round(delay), INT8),
@@ -95,7 +109,7 @@ class ArduPilotPersona(Persona):
                 Param("FRAME_CLASS", 1, INT8),  # quad
                 Param("FRAME_TYPE", 1, INT8),  # X
                 Param("PLND_ENABLED", 0, INT8),
-                Param("SYSID_THISMAV", self.sysid, INT16),
+                Param("SYSID_THISMAV", sysid, INT16),
             ],
             self.param_encoding,
         )
@@ -107,18 +121,17 @@ class ArduPilotPersona(Persona):
         return dict.fromkeys(ids, self._initial_rate)
 
     # ------------------------------------------------------------ state encoding
-    @property
-    def custom_mode(self) -> int:
-        mode = self.ap.mode
+    def custom_mode(self, ap: Autopilot) -> int:
+        """The Copter mode number the autopilot's mode shows as."""
+        mode = ap.mode
         if mode is FlightMode.LAND:
             return LAND
         if mode in (FlightMode.OFFBOARD, FlightMode.TAKEOFF):
             return GUIDED
         return self._hold_mode
 
-    def heartbeat_fields(self) -> tuple[int, int, int]:
-        ap = self.ap
-        mode = self.custom_mode
+    def heartbeat_fields(self, ap: Autopilot) -> tuple[int, int, int]:
+        mode = self.custom_mode(ap)
         base = (
             M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
             | M.MAV_MODE_FLAG_STABILIZE_ENABLED
@@ -134,68 +147,63 @@ class ArduPilotPersona(Persona):
             status = M.MAV_STATE_ACTIVE
         return base, mode, status
 
-    def autopilot_version(self) -> mavlink2.MAVLink_autopilot_version_message:
+    def autopilot_version(self, sysid: int) -> Message:
         major, minor, patch = COPTER_VERSION
         sw = (major << 24) | (minor << 16) | (patch << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
         return M.MAVLink_autopilot_version_message(
             CAPABILITIES, sw, 0, 0, 0, list(b"simbrdg\x00"), [0] * 8, [0] * 8, 0, 0,
-            0x5349_4D42_0000_0000 | self.sysid,
+            0x5349_4D42_0000_0000 | sysid,
         )
 
     # ------------------------------------------------------------ modes
-    def _switch(self, t_s: float, mode: int) -> int:
-        ap = self.ap
+    def _switch(self, p: PersonaContext, t_s: float, mode: int) -> int:
+        ap = p.ap
         if mode == GUIDED:
-            return self._failed_unless(t_s, ap.set_mode(t_s, FlightMode.OFFBOARD), mode)
+            return _accepted_or_failed(ap.set_mode(t_s, FlightMode.OFFBOARD))
         if mode == LAND:
-            return self._failed_unless(t_s, ap.land(t_s), mode)
+            return _accepted_or_failed(ap.land(t_s))
         if mode in HOLD_MODES:
             r = ap.set_mode(t_s, FlightMode.HOLD)
             if r is CommandResult.ACCEPTED:
                 self._hold_mode = mode
-            return self._failed_unless(t_s, r, mode)
-        self.say(t_s, Severity.WARNING,
-                 f"Flight mode change failed: {mode_name(mode)} is not simulated by simbridge")
+            return _accepted_or_failed(r)
+        p.say(t_s, Severity.WARNING,
+              f"Flight mode change failed: {mode_name(mode)} is not simulated by simbridge")
         return CommandResult.FAILED
 
-    def _failed_unless(self, t_s: float, r: CommandResult, mode: int) -> int:
-        return CommandResult.ACCEPTED if r is CommandResult.ACCEPTED else CommandResult.FAILED
+    def set_mode_command(self, p: PersonaContext, t_s: float, c: CommandArgs) -> int:
+        return self._switch(p, t_s, round(c.p(2)))
 
-    def _cmd_set_mode(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
-        return self._switch(t_s, round(c.p(2))), []
-
-    def _on_set_mode_message(self, t_s: float, msg: Message, reply: Reply) -> None:
-        if msg.target_system not in (0, self.sysid):
+    def set_mode_message(self, p: PersonaContext, t_s: float, msg: Message, reply: Reply) -> None:
+        if msg.target_system not in (0, p.sysid):
             return
-        code = self._switch(t_s, int(msg.custom_mode))
+        code = self._switch(p, t_s, int(msg.custom_mode))
         reply(M.MAVLink_command_ack_message(M.MAVLINK_MSG_ID_SET_MODE, code, 0, 0,
                                             msg.get_srcSystem(), msg.get_srcComponent()))
 
     # ------------------------------------------------------------ arming, take-off
-    def _arm_result(self, t_s: float, arm: bool, r: CommandResult) -> int:
-        return CommandResult.ACCEPTED if r is CommandResult.ACCEPTED else CommandResult.FAILED
+    def arm_result(self, r: CommandResult) -> int:
+        return _accepted_or_failed(r)
 
-    def _cmd_arm(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
-        if c.p(1) == 1.0 and not self.ap.armed and self.custom_mode == LAND:
-            self.say(t_s, Severity.CRITICAL, "Arm: Mode not armable")
-            return CommandResult.FAILED, []
-        return super()._cmd_arm(t_s, c)
+    def arm_refusal(self, p: PersonaContext, t_s: float) -> int | None:
+        if not p.ap.armed and self.custom_mode(p.ap) == LAND:
+            p.say(t_s, Severity.CRITICAL, "Arm: Mode not armable")
+            return CommandResult.FAILED
+        return None
 
-    def _cmd_takeoff(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
+    def takeoff_command(self, p: PersonaContext, t_s: float, c: CommandArgs) -> int:
         alt = c.p(7)  # metres above home (COMMAND_INT: in c.frame, relative frames assumed)
-        if not math.isfinite(alt) or alt <= -self.ap.telemetry().position_ned_m[2]:
-            self.say(t_s, Severity.WARNING, f"Takeoff failed: altitude {alt} m is not above us")
-            return CommandResult.FAILED, []
-        return self.ap.takeoff(t_s, alt), []
+        if not math.isfinite(alt) or alt <= -p.ap.telemetry().position_ned_m[2]:
+            p.say(t_s, Severity.WARNING, f"Takeoff failed: altitude {alt} m is not above us")
+            return CommandResult.FAILED
+        return p.ap.takeoff(t_s, alt)
 
     # ------------------------------------------------------------ targets
-    def _apply_target(self, t_s: float, n: float, e: float, d: float, yaw: float | None) -> None:
-        if self.custom_mode != GUIDED:
-            return  # ArduPilot ignores position targets outside guided modes
-        super()._apply_target(t_s, n, e, d, yaw)
+    def accepts_targets(self, ap: Autopilot) -> bool:
+        return self.custom_mode(ap) == GUIDED  # ArduPilot ignores them outside guided modes
 
-    def _bad_target(self, t_s: float, text: str) -> None:
-        super()._bad_target(t_s, text)
-        if self.ap.mode is FlightMode.OFFBOARD:  # ArduPilot: an invalid target stops the vehicle
-            n, e, d = self.ap.telemetry().position_ned_m
-            self.ap.set_position_target(t_s, n, e, min(d, 0.0), None)
+    def after_bad_target(self, p: PersonaContext, t_s: float) -> None:
+        ap = p.ap
+        if ap.mode is FlightMode.OFFBOARD:  # ArduPilot: an invalid target stops the vehicle
+            n, e, d = ap.telemetry().position_ned_m
+            ap.set_position_target(t_s, n, e, min(d, 0.0), None)

@@ -19,13 +19,11 @@ from __future__ import annotations
 
 import logging
 import math
-from collections.abc import Callable
-from typing import TypeAlias
 
 from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.autopilot.modes import CommandResult
-from simbridge.mavlink.messages import time_boot_ms
+from simbridge.mavlink.messages import Message, Reply, time_boot_ms
 from simbridge.sensors.camera import CameraParams
 
 M = mavlink2
@@ -35,8 +33,6 @@ CAMERA_COMPID = M.MAV_COMP_ID_CAMERA  # 100
 SENSOR_WIDTH_MM = 3.6  # a 1/4" sensor; only the focal length / sensor ratio means anything
 STREAM_ID = 1
 
-Message: TypeAlias = mavlink2.MAVLink_message  # Any to mypy: pymavlink ships no types
-Reply = Callable[[Message], None]
 
 # Broadcast (target_component 0) commands the camera answers instead of the autopilot.
 CAMERA_REQUESTS = frozenset({

@@ -1,4 +1,5 @@
-"""Telemetry messages built from an autopilot snapshot: pure functions, no I/O.
+"""Telemetry messages built from an autopilot snapshot: pure functions, no I/O; and the
+:data:`Message` and :data:`Reply` types every MAVLink module uses.
 
 Units follow the MAVLink definitions: ``time_boot_ms`` is simulated time since start; angles in
 rad; GLOBAL_POSITION_INT in degE7, mm and cm/s; headings in cdeg (0..35999).
@@ -7,11 +8,16 @@ rad; GLOBAL_POSITION_INT in degE7, mm and cm/s; headings in cdeg (0..35999).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
+from typing import TypeAlias
 
 from pymavlink.dialects.v20 import all as mav
 
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.mavlink.geo import Home
+
+Message: TypeAlias = mav.MAVLink_message  # Any to mypy: pymavlink ships no types
+Reply = Callable[[Message], None]  # sends a message back to whoever asked
 
 # SYS_STATUS sensor bits a healthy simulated vehicle reports present, enabled and healthy
 # (ArduCopter's MAVLINK_SENSOR_PRESENT_DEFAULT plus GPS, which MAVSDK reads as "global position

@@ -21,9 +21,13 @@ from collections.abc import Mapping
 
 from pymavlink.dialects.v20 import all as mavlink2
 
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, FlightMode, Severity
-from simbridge.mavlink.common import CommandArgs, Message, Persona, Reply
+from simbridge.mavlink.geo import Home
+from simbridge.mavlink.messages import Message, Reply
 from simbridge.mavlink.params import INT32, REAL32, Param, ParamEncoding, ParamTable
+from simbridge.mavlink.persona import Persona
+from simbridge.mavlink.stack import CommandArgs, PersonaContext
 
 M = mavlink2
 
@@ -88,8 +92,17 @@ CAPABILITIES = (  # MAVLINK.md: what PX4 advertises and MAVSDK checks
 _OBL_ACTION = {FlightMode.HOLD: 0, FlightMode.LAND: 4}  # COM_OBL_RC_ACT: 0 position, 4 land
 
 
-class Px4Persona(Persona):
-    """PX4 multicopter (see the module docstring)."""
+def px4_persona(
+    autopilot: Autopilot, home: Home | None = None, sysid: int = 1,
+    unix_time_at_start_s: float = 0.0,
+) -> Persona:  # fmt: skip
+    """A persona that speaks as PX4 for ``autopilot``."""
+    return Persona(Px4Stack(), autopilot, home, sysid, unix_time_at_start_s)
+
+
+class Px4Stack:
+    """PX4 multicopter (see the module docstring), a
+    :class:`~simbridge.mavlink.stack.FlightStack`."""
 
     name = "px4"
     mav_autopilot = M.MAV_AUTOPILOT_PX4
@@ -97,8 +110,9 @@ class Px4Persona(Persona):
     force_disarm_magic = 21196  # PX4/MAVSDK force-disarm magic number
     set_position_frames = frozenset({M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_NED})
 
-    def _make_params(self) -> ParamTable:
-        r = self.ap.rules
+    def make_params(self, ap: Autopilot, sysid: int) -> ParamTable:
+        r = ap.rules
+        ctl = ap.controller.params
 
         def set_takeoff_alt(v: float) -> None:
             if not 0.1 <= v <= 10.0:
@@ -116,15 +130,15 @@ class Px4Persona(Persona):
                 Param("COM_DISARM_PRFLT", opt(r.disarm_preflight_s)),
                 Param("MPC_LAND_SPEED", r.land_speed_m_s),
                 Param("MPC_TKO_SPEED", r.takeoff_speed_m_s),
-                Param("MPC_XY_VEL_MAX", self.ap.controller.params.xy_speed_max_m_s),
-                Param("MPC_Z_VEL_MAX_UP", self.ap.controller.params.z_speed_up_max_m_s),
-                Param("MPC_Z_VEL_MAX_DN", self.ap.controller.params.z_speed_down_max_m_s),
-                Param("MPC_TILTMAX_AIR", math.degrees(self.ap.controller.params.tilt_max_rad)),
+                Param("MPC_XY_VEL_MAX", ctl.xy_speed_max_m_s),
+                Param("MPC_Z_VEL_MAX_UP", ctl.z_speed_up_max_m_s),
+                Param("MPC_Z_VEL_MAX_DN", ctl.z_speed_down_max_m_s),
+                Param("MPC_TILTMAX_AIR", math.degrees(ctl.tilt_max_rad)),
                 Param("RTL_RETURN_ALT", 30.0),  # PX4 default; RTL is not simulated
                 Param("NAV_DLL_ACT", 0, INT32),  # no data-link-loss action (PX4 default)
                 Param("COM_RC_IN_MODE", 4, INT32),  # 4: RC disabled (there is no RC)
                 Param("SYS_HITL", 0, INT32),
-                Param("MAV_SYS_ID", self.sysid, INT32),
+                Param("MAV_SYS_ID", sysid, INT32),
                 Param("MAV_COMP_ID", 1, INT32),
             ],
             self.param_encoding,
@@ -133,8 +147,7 @@ class Px4Persona(Persona):
     def default_rates_hz(self, profile: str) -> Mapping[int, float]:
         return GCS_RATES_HZ if profile == "gcs" else ONBOARD_RATES_HZ
 
-    def heartbeat_fields(self) -> tuple[int, int, int]:
-        ap = self.ap
+    def heartbeat_fields(self, ap: Autopilot) -> tuple[int, int, int]:
         base = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED | (
             M.MAV_MODE_FLAG_SAFETY_ARMED if ap.armed else 0
         )
@@ -144,18 +157,18 @@ class Px4Persona(Persona):
             status = M.MAV_STATE_ACTIVE if ap.armed else M.MAV_STATE_STANDBY
         return base, MODE_OF[ap.mode], status
 
-    def autopilot_version(self) -> mavlink2.MAVLink_autopilot_version_message:
+    def autopilot_version(self, sysid: int) -> Message:
         major, minor, patch = PX4_VERSION
         sw = (major << 24) | (minor << 16) | (patch << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
         return M.MAVLink_autopilot_version_message(
             CAPABILITIES, sw, 0, 0, 0, list(b"simbrdg\x00"), [0] * 8, [0] * 8, 0, 0,
-            0x5349_4D42_0000_0000 | self.sysid,  # "SIMB" + sysid: a stable, unique-ish uid
+            0x5349_4D42_0000_0000 | sysid,  # "SIMB" + sysid: a stable, unique-ish uid
         )
 
     # ------------------------------------------------------------ modes
-    def _switch(self, t_s: float, main: int, sub: int) -> int:
+    def _switch(self, p: PersonaContext, t_s: float, main: int, sub: int) -> int:
         """Switch to PX4 mode (main, sub); the MAV_RESULT."""
-        ap = self.ap
+        ap = p.ap
         wanted = custom_mode(main, sub if main == MAIN_AUTO else 0)
         if wanted == MODE_OF[ap.mode]:
             return CommandResult.ACCEPTED
@@ -166,46 +179,55 @@ class Px4Persona(Persona):
         if main == MAIN_AUTO and sub == SUB_LAND:
             return ap.land(t_s)
         if main == MAIN_AUTO and sub == SUB_TAKEOFF:
-            return self.ap.takeoff(t_s, self.params.value("MIS_TAKEOFF_ALT"))
+            return ap.takeoff(t_s, p.params.value("MIS_TAKEOFF_ALT"))
         name = _MAIN_NAMES.get(main, str(main))
         if main == MAIN_AUTO:
             name = f"{name} {_SUB_NAMES.get(sub, str(sub))}"
         why = "no RC" if main in (1, 2, 3, 5, 7, 8) else "not simulated by simbridge"
-        self.say(t_s, Severity.CRITICAL, f"Switching to {name} is currently not possible: {why}")
+        p.say(t_s, Severity.CRITICAL, f"Switching to {name} is currently not possible: {why}")
         return CommandResult.TEMPORARILY_REJECTED
 
-    def _cmd_set_mode(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
+    def set_mode_command(self, p: PersonaContext, t_s: float, c: CommandArgs) -> int:
         if not round(c.p(1)) & M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED:
-            self.say(t_s, Severity.WARNING, "DO_SET_MODE without CUSTOM_MODE_ENABLED unsupported")
-            return CommandResult.TEMPORARILY_REJECTED, []
-        return self._switch(t_s, round(c.p(2)), round(c.p(3))), []
+            p.say(t_s, Severity.WARNING, "DO_SET_MODE without CUSTOM_MODE_ENABLED unsupported")
+            return CommandResult.TEMPORARILY_REJECTED
+        return self._switch(p, t_s, round(c.p(2)), round(c.p(3)))
 
-    def _on_set_mode_message(self, t_s: float, msg: Message, reply: Reply) -> None:
-        if msg.target_system not in (0, self.sysid):
+    def set_mode_message(self, p: PersonaContext, t_s: float, msg: Message, reply: Reply) -> None:
+        if msg.target_system not in (0, p.sysid):
             return
         cm = int(msg.custom_mode)
-        code = self._switch(t_s, (cm >> 16) & 0xFF, (cm >> 24) & 0xFF)
+        code = self._switch(p, t_s, (cm >> 16) & 0xFF, (cm >> 24) & 0xFF)
         # PX4 turns SET_MODE into a DO_SET_MODE command and acknowledges that command.
         reply(M.MAVLink_command_ack_message(M.MAV_CMD_DO_SET_MODE, code, 0, 0,
                                             msg.get_srcSystem(), msg.get_srcComponent()))
 
-    # ------------------------------------------------------------ take-off
-    def _cmd_takeoff(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
-        minimum = self.params.value("MIS_TAKEOFF_ALT")
+    # ------------------------------------------------------------ arming, take-off, targets
+    def arm_refusal(self, p: PersonaContext, t_s: float) -> int | None:
+        return None
+
+    def arm_result(self, r: CommandResult) -> int:
+        return r
+
+    def takeoff_command(self, p: PersonaContext, t_s: float, c: CommandArgs) -> int:
+        minimum = p.params.value("MIS_TAKEOFF_ALT")
         alt_amsl = c.p(7)
         if c.frame is not None and c.frame not in (M.MAV_FRAME_GLOBAL, M.MAV_FRAME_GLOBAL_INT):
             alt_rel = alt_amsl  # COMMAND_INT in a relative frame
         else:
-            alt_rel = alt_amsl - self.home.alt_amsl_m
+            alt_rel = alt_amsl - p.home.alt_amsl_m
         if not math.isfinite(alt_amsl):
             alt = minimum
         elif alt_rel < minimum:
             if alt_rel < minimum - 0.1:
-                self.say(t_s, Severity.INFO, f"Using minimum takeoff altitude: {minimum:.2f} m")
+                p.say(t_s, Severity.INFO, f"Using minimum takeoff altitude: {minimum:.2f} m")
             alt = minimum
         else:
             alt = alt_rel
-        return self._takeoff(t_s, alt), []
+        return p.ap.takeoff(t_s, alt)
 
-    def _takeoff(self, t_s: float, alt_m: float) -> int:
-        return self.ap.takeoff(t_s, alt_m)
+    def accepts_targets(self, ap: Autopilot) -> bool:
+        return True
+
+    def after_bad_target(self, p: PersonaContext, t_s: float) -> None:
+        return None

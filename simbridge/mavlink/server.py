@@ -18,7 +18,8 @@ from typing import Protocol
 from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.mavlink.camera_component import CameraComponent, is_camera_command
-from simbridge.mavlink.common import AUTOPILOT_COMPID, Message, Persona
+from simbridge.mavlink.messages import Message
+from simbridge.mavlink.persona import AUTOPILOT_COMPID, Persona
 
 log = logging.getLogger(__name__)
 

@@ -14,10 +14,10 @@ from pymavlink.dialects.v20 import all as mav
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotRules
-from simbridge.mavlink.ardupilot import ArduPilotPersona
+from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.common import Persona
-from simbridge.mavlink.px4 import Px4Persona
+from simbridge.mavlink.persona import Persona
+from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.sensors.camera import CameraParams
 
@@ -73,7 +73,9 @@ class Sim:
         rules = AutopilotRules.px4() if persona == "px4" else AutopilotRules.ardupilot()
         self.ap = Autopilot(rules, "px4")
         self.persona: Persona = (
-            Px4Persona(self.ap) if persona == "px4" else ArduPilotPersona(self.ap, **persona_kwargs)
+            px4_persona(self.ap)
+            if persona == "px4"
+            else ardupilot_persona(self.ap, **persona_kwargs)
         )
         self.link = FakeLink()
         self.camera = CameraComponent(CameraParams(), URL)
@@ -420,7 +422,7 @@ def test_messages_are_forwarded_between_links_as_ardupilot_routes() -> None:
     """A camera on one link, a companion on another: each hears the other through the vehicle."""
     ap = Autopilot(AutopilotRules.ardupilot(), "px4")
     companion_link, camera_link = FakeLink("serial0"), FakeLink("serial1")
-    server = MavlinkServer(ArduPilotPersona(ap), [companion_link, camera_link])
+    server = MavlinkServer(ardupilot_persona(ap), [companion_link, camera_link])
     camera_src, companion_src = (1, 100), (1, 195)
     camera_link.inject(mav.MAVLink_heartbeat_message(30, 8, 0, 0, 0, 3), src=camera_src)
     companion_link.inject(mav.MAVLink_heartbeat_message(18, 8, 0, 0, 0, 3), src=companion_src)

@@ -1,27 +1,24 @@
-"""What every persona shares: command plumbing, the message-protocol microservices (intervals,
-REQUEST_MESSAGE, parameters, TIMESYNC, home), position targets and STATUSTEXT.
-
-A persona translates MAVLink to and from :class:`simbridge.autopilot.autopilot.Autopilot`; the
-subclasses (:mod:`.px4`, :mod:`.ardupilot`) add what differs: heartbeat mode encoding, mode
+"""The vehicle's MAVLink face: :class:`Persona` translates MAVLink to and from
+:class:`simbridge.autopilot.autopilot.Autopilot` for one flight stack. It serves command
+plumbing, the message-protocol microservices (intervals, REQUEST_MESSAGE, parameters, TIMESYNC,
+home), position targets and STATUSTEXT; its :class:`~simbridge.mavlink.stack.FlightStack`
+(:mod:`.px4`, :mod:`.ardupilot`) supplies what differs: heartbeat mode encoding, mode
 switching, take-off semantics, parameter names, default stream rates, AUTOPILOT_VERSION. No
 I/O here: a handler gets a ``reply`` callable (it sends from the autopilot component on the
 link the request came in on) and broadcasts are queued for
 :class:`simbridge.mavlink.server.MavlinkServer`.
 
-Rules kept from the real stacks (MAVLINK.md): every COMMAND_LONG / COMMAND_INT addressed to us
-is acknowledged to its sender, unknown ones with UNSUPPORTED; messages for another system or
-component are ignored; packets from our own system id (MAVSDK as a companion uses sysid 1) are
-served like any other.
+Rules kept from the real stacks (docs/mavlink.md): every COMMAND_LONG / COMMAND_INT addressed
+to us is acknowledged to its sender, unknown ones with UNSUPPORTED; messages for another system
+or component are ignored; packets from our own system id (MAVSDK as a companion uses sysid 1)
+are served like any other.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from abc import ABC, abstractmethod
-from collections.abc import Callable, Mapping
-from dataclasses import dataclass
-from typing import ClassVar, TypeAlias
+from collections.abc import Callable
 
 from pymavlink.dialects.v20 import all as mavlink2
 
@@ -30,17 +27,15 @@ from simbridge.autopilot.modes import CommandResult, Severity
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.mavlink import messages
 from simbridge.mavlink.geo import Home
-from simbridge.mavlink.params import ParamEncoding, ParamTable
+from simbridge.mavlink.messages import Message, Reply
+from simbridge.mavlink.stack import CommandArgs, FlightStack
+from simbridge.mavlink.statustext import StatusTextQueue
 from simbridge.mavlink.streams import StreamSchedule
 
 M = mavlink2
 log = logging.getLogger(__name__)
 
-Message: TypeAlias = mavlink2.MAVLink_message  # Any to mypy: pymavlink ships no types
-Reply = Callable[[Message], None]
-
 AUTOPILOT_COMPID = M.MAV_COMP_ID_AUTOPILOT1
-STATUSTEXT_REPEAT_S = 1.0  # the same warning (e.g. a wrong frame at 20 Hz) at most this often
 
 # What the persona can produce on request or as a stream (HEARTBEAT is sent by the server).
 STREAMABLE = frozenset({
@@ -53,47 +48,23 @@ STREAMABLE = frozenset({
     M.MAVLINK_MSG_ID_EKF_STATUS_REPORT,
 })  # fmt: skip
 
-
-@dataclass(frozen=True)
-class CommandArgs:
-    """A COMMAND_LONG or COMMAND_INT, its seven parameters as floats (x, y as given)."""
-
-    command: int
-    params: tuple[float, float, float, float, float, float, float]
-    frame: int | None  # COMMAND_INT only
-    src_system: int
-    src_component: int
-    link_name: str  # the link it came in on (message intervals are per link)
-
-    def p(self, k: int) -> float:
-        """Parameter ``k`` (1-based, as the MAVLink spec numbers them)."""
-        return self.params[k - 1]
-
-
 Handler = Callable[[float, CommandArgs], tuple[int, list[Message]]]
 
 
-class Persona(ABC):
+class Persona:
     """MAVLink <-> Autopilot for one flight stack (see the module docstring)."""
 
-    name: ClassVar[str]
-    mav_autopilot: ClassVar[int]
-    param_encoding: ClassVar[ParamEncoding]
-    force_disarm_magic: ClassVar[int]  # COMPONENT_ARM_DISARM p2 that forces a disarm
-    set_position_frames: ClassVar[frozenset[int]]
-
     def __init__(
-        self, autopilot: Autopilot, home: Home | None = None, sysid: int = 1,
+        self, stack: FlightStack, autopilot: Autopilot, home: Home | None = None, sysid: int = 1,
         unix_time_at_start_s: float = 0.0,
-    ) -> None:
+    ) -> None:  # fmt: skip
+        self.stack = stack
         self.ap = autopilot
         self.home = home if home is not None else Home()
         self.sysid = sysid
         self.unix_time_at_start_s = unix_time_at_start_s
-        self.params = self._make_params()
-        self._broadcasts: list[Message] = []
-        self._said: dict[str, float] = {}
-        self._text_id = 0
+        self.params = stack.make_params(autopilot, sysid)
+        self._status = StatusTextQueue()
         self._commands: dict[int, Handler] = {
             M.MAV_CMD_COMPONENT_ARM_DISARM: self._cmd_arm,
             M.MAV_CMD_NAV_TAKEOFF: self._cmd_takeoff,
@@ -107,49 +78,27 @@ class Persona(ABC):
         }
         self._schedules: dict[str, StreamSchedule] = {}
 
-    # ------------------------------------------------------------ per-stack hooks
-    @abstractmethod
-    def _make_params(self) -> ParamTable: ...
-
-    @abstractmethod
-    def default_rates_hz(self, profile: str) -> Mapping[int, float]:
-        """The stream rates a fresh link gets (``profile`` names the link's kind)."""
-
-    @abstractmethod
-    def heartbeat_fields(self) -> tuple[int, int, int]:
-        """(base_mode, custom_mode, system_status) for the HEARTBEAT."""
-
-    @abstractmethod
-    def autopilot_version(self) -> mavlink2.MAVLink_autopilot_version_message: ...
-
-    @abstractmethod
-    def _cmd_set_mode(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]: ...
-
-    @abstractmethod
-    def _cmd_takeoff(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]: ...
-
-    @abstractmethod
-    def _on_set_mode_message(self, t_s: float, msg: Message, reply: Reply) -> None: ...
-
-    def _arm_result(self, t_s: float, arm: bool, r: CommandResult) -> int:
-        """Hook: a stack's own result code for an arming outcome."""
-        return r
-
-    def _apply_target(self, t_s: float, n: float, e: float, d: float, yaw: float | None) -> None:
-        self.ap.set_position_target(t_s, n, e, d, yaw)
+    @property
+    def name(self) -> str:
+        """The flight stack's name ("px4", "ardupilot")."""
+        return self.stack.name
 
     # ------------------------------------------------------------ what the server calls
+    def heartbeat_fields(self) -> tuple[int, int, int]:
+        """(base_mode, custom_mode, system_status) for the HEARTBEAT."""
+        return self.stack.heartbeat_fields(self.ap)
+
     def heartbeat(self) -> mavlink2.MAVLink_heartbeat_message:
         base, custom, status = self.heartbeat_fields()
         return M.MAVLink_heartbeat_message(
-            M.MAV_TYPE_QUADROTOR, self.mav_autopilot, base, custom, status, 3
+            M.MAV_TYPE_QUADROTOR, self.stack.mav_autopilot, base, custom, status, 3
         )
 
     def schedule_for(self, link_name: str, profile: str) -> StreamSchedule:
         """The stream schedule of one link (created with the persona's defaults)."""
         sched = self._schedules.get(link_name)
         if sched is None:
-            sched = StreamSchedule(self.default_rates_hz(profile), STREAMABLE)
+            sched = StreamSchedule(self.stack.default_rates_hz(profile), STREAMABLE)
             self._schedules[link_name] = sched
         return sched
 
@@ -157,19 +106,11 @@ class Persona(ABC):
         """STATUSTEXT from the autopilot's events and the persona's own notes, oldest first."""
         for ev in self.ap.pop_events():
             self.say(t_s, ev.severity, ev.text, repeat=True)
-        out, self._broadcasts = self._broadcasts, []
-        return out
+        return self._status.pop()
 
     def say(self, t_s: float, severity: Severity | int, text: str, repeat: bool = False) -> None:
         """Queue a STATUSTEXT (the same text at most once a second unless ``repeat``)."""
-        last = self._said.get(text)
-        if not repeat and last is not None and t_s - last < STATUSTEXT_REPEAT_S:
-            return
-        self._said[text] = t_s
-        if len(self._said) > 256:  # forget texts not said within the repeat window
-            self._said = {k: v for k, v in self._said.items() if t_s - v < STATUSTEXT_REPEAT_S}
-        self._text_id = self._text_id % 65535 + 1
-        self._broadcasts.extend(messages.statustext_chunks(int(severity), text, self._text_id))
+        self._status.say(t_s, severity, text, repeat)
 
     def stream_message(self, msg_id: int, t_s: float, tel: VehicleTelemetry) -> Message | None:
         """One telemetry message by id, from the snapshot ``tel``; None if there is nothing."""
@@ -215,7 +156,7 @@ class Persona(ABC):
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self._on_set_position_target(t_s, msg)
         elif kind == "SET_MODE":
-            self._on_set_mode_message(t_s, msg, reply)
+            self.stack.set_mode_message(self, t_s, msg, reply)
         elif kind == "PARAM_REQUEST_READ":
             p = self.params.find(_text(msg.param_id), int(msg.param_index))
             if p is None:
@@ -275,12 +216,22 @@ class Persona(ABC):
             reply(m)
 
     def _cmd_arm(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
+        stack = self.stack
         if c.p(1) == 1.0:
-            return self._arm_result(t_s, True, self.ap.arm(t_s)), []
+            refused = stack.arm_refusal(self, t_s)
+            if refused is not None:
+                return refused, []
+            return stack.arm_result(self.ap.arm(t_s)), []
         if c.p(1) == 0.0:
-            force = round(c.p(2)) == self.force_disarm_magic
-            return self._arm_result(t_s, False, self.ap.disarm(t_s, force=force)), []
+            force = round(c.p(2)) == stack.force_disarm_magic
+            return stack.arm_result(self.ap.disarm(t_s, force=force)), []
         return CommandResult.DENIED, []
+
+    def _cmd_takeoff(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
+        return self.stack.takeoff_command(self, t_s, c), []
+
+    def _cmd_set_mode(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
+        return self.stack.set_mode_command(self, t_s, c), []
 
     def _cmd_land(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
         return self.ap.land(t_s), []
@@ -288,7 +239,7 @@ class Persona(ABC):
     def _cmd_request_message(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
         msg_id = round(c.p(1))
         if msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
-            return CommandResult.ACCEPTED, [self.autopilot_version()]
+            return CommandResult.ACCEPTED, [self.stack.autopilot_version(self.sysid)]
         if msg_id in STREAMABLE:
             m = self.stream_message(msg_id, t_s, self.ap.telemetry())
             if m is not None:
@@ -296,7 +247,7 @@ class Persona(ABC):
         return CommandResult.UNSUPPORTED, []
 
     def _cmd_request_version(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
-        return CommandResult.ACCEPTED, [self.autopilot_version()]
+        return CommandResult.ACCEPTED, [self.stack.autopilot_version(self.sysid)]
 
     def _cmd_get_home(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
         return CommandResult.ACCEPTED, [messages.home_position(self.home, t_s)]
@@ -332,7 +283,7 @@ class Persona(ABC):
     # ------------------------------------------------------------ position targets
     def _on_set_position_target(self, t_s: float, msg: Message) -> None:
         frame = int(msg.coordinate_frame)
-        if frame not in self.set_position_frames:
+        if frame not in self.stack.set_position_frames:
             self._bad_target(t_s, f"SET_POSITION_TARGET_LOCAL_NED coordinate frame {frame} "
                                   "unsupported")
             return
@@ -358,11 +309,13 @@ class Persona(ABC):
                 n, e, d = pn + cy * x - sy * y, pe + sy * x + cy * y, pd + z
                 if yaw is not None and math.isfinite(yaw):
                     yaw = tel.yaw_rad + yaw
-        self._apply_target(t_s, n, e, d, yaw)
+        if self.stack.accepts_targets(self.ap):
+            self.ap.set_position_target(t_s, n, e, d, yaw)
 
     def _bad_target(self, t_s: float, text: str) -> None:
         log.warning("%s", text)
         self.say(t_s, Severity.WARNING, text)
+        self.stack.after_bad_target(self, t_s)
 
 
 def _text(v: object) -> str:
