@@ -24,13 +24,10 @@ import logging
 import math
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Protocol
 
-import numpy as np
-from numpy.typing import NDArray
 from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.follow.pose import (
@@ -52,11 +49,11 @@ from simbridge.follow.telemetry import (
 from simbridge.mavlink.camera_component import CameraComponent, is_camera_command
 from simbridge.mavlink.messages import Message
 from simbridge.sensors.camera import Camera, CameraError
+from simbridge.sensors.frame_queue import FrameQueue, FrameSink
 
 M = mavlink2
 log = logging.getLogger(__name__)
 
-FrameSink = Callable[[NDArray[np.uint8], float], None]
 _TELEMETRY = frozenset({"LOCAL_POSITION_NED", "ATTITUDE", "ATTITUDE_QUATERNION", "ODOMETRY"})
 _AUTOPILOT_NAMES = {M.MAV_AUTOPILOT_PX4: "PX4", M.MAV_AUTOPILOT_ARDUPILOTMEGA: "ArduPilot"}
 
@@ -160,8 +157,7 @@ class FollowBridge:
         self._sysid = params.sysid
         self._t0 = clock()
         self._next_heartbeat = self._t0
-        self._next_capture: float | None = None
-        self._pending: deque[float] = deque()
+        self._frame_queue: FrameQueue[None] | None = None  # from the vehicle's first HEARTBEAT
         self._vehicle_seen_s = self._t0
         self._vehicle_silent = False
         self._serving = False
@@ -212,10 +208,7 @@ class FollowBridge:
         self._frames(now)
         if now >= self._next_report:
             self._report(now)
-        nxt = self._next_capture if self._next_capture is not None else now
-        if self._pending:
-            nxt = min(nxt, self._pending[0] + self.latency_s)
-        return nxt
+        return self._frame_queue.next_event() if self._frame_queue is not None else now
 
     # -- messages ---------------------------------------------------------------------------
 
@@ -267,7 +260,7 @@ class FollowBridge:
                 self._sysid = src[0]
             self.link.set_sysid(self._sysid)
             self.component.sysid = self._sysid
-            self._next_capture = now
+            self._frame_queue = FrameQueue(self.period_s, self.latency_s, now, slack=1e-9)
             log.info("following the %s vehicle %d/%d on %s; camera component %d/%d",
                      self.autopilot, src[0], src[1], self.link.name, self._sysid,
                      self.params.compid)
@@ -286,17 +279,9 @@ class FollowBridge:
     # -- frames -----------------------------------------------------------------------------
 
     def _frames(self, now: float) -> None:
-        nxt = self._next_capture
-        assert nxt is not None
-        while nxt <= now:
-            self._pending.append(nxt)
-            nxt += self.period_s
-            if nxt < now - self.period_s:  # suspended or overloaded: no burst of old frames
-                log.warning("camera fell %.2f s behind; skipping to now", now - nxt)
-                nxt = now
-        self._next_capture = nxt
-        while self._pending and self._pending[0] + self.latency_s <= now + 1e-9:
-            self._deliver(self._pending.popleft(), now)
+        assert self._frame_queue is not None
+        for captured, _ in self._frame_queue.step(now, _nothing):
+            self._deliver(captured, now)
 
     def _deliver(self, t_capture: float, now: float) -> None:
         try:
@@ -362,3 +347,7 @@ class FollowBridge:
                  "%.0f Hz, attitude %.0f Hz; %d camera requests answered", s.frames_served,
                  s.frames_interpolated, s.frames_withheld, pos_hz, att_hz, s.camera_requests)
         self._next_report = now + self.params.report_period_s
+
+
+def _nothing(_: float) -> None:
+    """The bridge renders a frame when it is delivered (the pose needs later telemetry)."""

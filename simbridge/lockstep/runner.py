@@ -13,7 +13,6 @@ import dataclasses
 import logging
 import math
 import time
-from collections import deque
 from dataclasses import dataclass, field
 from typing import Protocol
 
@@ -26,6 +25,7 @@ from simbridge.autopilot.rules import AutopilotError, AutopilotRules
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.lockstep.metrics import FlightRecord
 from simbridge.sensors.camera import Camera, CameraParams
+from simbridge.sensors.frame_queue import FrameQueue
 from simbridge.world.floor import FloorMap, FloorParams
 from simbridge.world.track import Track
 
@@ -87,7 +87,11 @@ def fly(track: Track, pilot: Pilot, params: LockstepParams = LockstepParams()) -
     latency_steps = round(params.camera.latency_s / dt) if params.camera.latency_s else 0
     camera_params = dataclasses.replace(params.camera, seed=params.seed)
     camera = Camera(camera_params, FloorMap(track, params.floor))
-    pending: deque[tuple[int, float, NDArray[np.uint8]]] = deque()
+    frame_queue: FrameQueue[NDArray[np.uint8]] = FrameQueue(cam_steps, latency_steps, 0)
+
+    def render(_: float) -> NDArray[np.uint8]:
+        truth = ap.ground_truth()
+        return camera.render(truth.position_ned_m, np.asarray(truth.rotation_body_to_ned))
 
     t_log: list[float] = []
     pos_log: list[tuple[float, float, float]] = []
@@ -110,12 +114,8 @@ def fly(track: Track, pilot: Pilot, params: LockstepParams = LockstepParams()) -
         t = k * dt
         tel = ap.telemetry()  # what the autopilot reports: the pilot flies on this
         truth = ap.ground_truth()  # what is: the camera and the metrics see this
-        if k % cam_steps == 0:
-            frame = camera.render(truth.position_ned_m, np.asarray(truth.rotation_body_to_ned))
-            pending.append((k + latency_steps, t, frame))
-        while pending and pending[0][0] <= k:
-            _, captured, frame = pending.popleft()
-            pilot.on_frame(captured, frame)
+        for captured, frame in frame_queue.step(k, render):
+            pilot.on_frame(captured * dt, frame)
             frames += 1
         if k % pp_steps == 0:
             out = pilot.step(t, tel)

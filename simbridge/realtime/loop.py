@@ -21,7 +21,6 @@ import logging
 import math
 import threading
 import time
-from collections import deque
 from collections.abc import Callable
 from dataclasses import dataclass
 
@@ -31,10 +30,10 @@ from numpy.typing import NDArray
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.sensors.camera import Camera
+from simbridge.sensors.frame_queue import FrameQueue, FrameSink
 
 log = logging.getLogger(__name__)
 
-FrameSink = Callable[[NDArray[np.uint8], float], None]
 
 
 @dataclass(frozen=True)
@@ -87,7 +86,7 @@ class RealtimeLoop:
             self._camera_steps = autopilot.steps_per_period(camera.params.period_s)
             if camera.params.latency_s > 0:
                 self._latency_steps = autopilot.steps_per_period(camera.params.latency_s)
-        self._pending: deque[tuple[int, float, NDArray[np.uint8]]] = deque()
+        self._frames: FrameQueue[NDArray[np.uint8]] | None = None
         self.stats = RealtimeStats()
 
     def run(self, stop: threading.Event, duration_s: float | None = None) -> RealtimeStats:
@@ -97,6 +96,9 @@ class RealtimeLoop:
         start = self._clock()
         offset = 0.0  # wall seconds dropped because the loop fell behind
         k = round(self.ap.t_s / dt)  # steps done so far
+        if self._frames is None and self.camera is not None:
+            first = -(-k // self._camera_steps) * self._camera_steps  # captures at multiples
+            self._frames = FrameQueue(self._camera_steps, self._latency_steps, first)
         self._capture(k)
         max_lag_steps = max(1, math.ceil(p.max_lag_s / dt))
         log.info("real-time loop running: physics %d Hz%s", self.ap.physics_rate_hz,
@@ -128,13 +130,13 @@ class RealtimeLoop:
         return self.stats
 
     def _capture(self, k: int) -> None:
-        if self.camera is None or self.frame_sink is None:
+        if self._frames is None or self.frame_sink is None:
             return
-        if k % self._camera_steps == 0:
-            truth = self.ap.ground_truth()
-            frame = self.camera.render(truth.position_ned_m, np.asarray(truth.rotation_body_to_ned))
-            self._pending.append((k + self._latency_steps, k * self.dt_s, frame))
-        while self._pending and self._pending[0][0] <= k:
-            _, captured_s, frame = self._pending.popleft()
-            self.frame_sink(frame, captured_s)
+        for captured, frame in self._frames.step(k, self._render):
+            self.frame_sink(frame, captured * self.dt_s)
             self.stats.frames += 1
+
+    def _render(self, _: float) -> NDArray[np.uint8]:
+        assert self.camera is not None
+        truth = self.ap.ground_truth()
+        return self.camera.render(truth.position_ned_m, np.asarray(truth.rotation_body_to_ned))
