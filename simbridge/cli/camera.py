@@ -37,9 +37,9 @@ from simbridge.follow.link import FollowLink, VehicleLinkLostError
 from simbridge.follow.pose import TimingParams
 from simbridge.follow.telemetry import RequestParams
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.link import LinkError
+from simbridge.mavlink.link import LinkOpenError
 from simbridge.realtime.video import VideoError
-from simbridge.sensors.camera import Camera, CameraError, CameraParams
+from simbridge.sensors.camera import Camera, CameraParams, RenderError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams, TextureKind
 from simbridge.world.track import TrackError, random_track, resolve_track
 
@@ -132,7 +132,7 @@ def run_camera(args: argparse.Namespace, stop: threading.Event | None = None) ->
             log.info("stopped: %d frames served (%d interpolated), %d withheld, %d camera "
                      "requests answered", stats.frames_served, stats.frames_interpolated,
                      stats.frames_withheld, stats.camera_requests)
-    except (TrackError, FloorError, CameraError, LinkError, VideoError, CameraConflictError,
+    except (TrackError, FloorError, RenderError, LinkOpenError, VideoError, CameraConflictError,
             ValueError) as exc:
         log.error("simbridge camera: %s", exc)
         return EXIT_CONFIG
@@ -180,7 +180,7 @@ def _open_link(conn: str, sysid: int, bind: str, timeout_s: float) -> FollowLink
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # pymavlink prints its retries
                 return FollowLink(conn, sysid, bind, "onboard")
-        except LinkError as exc:
+        except LinkOpenError as exc:
             if not conn.startswith("tcp:") or time.monotonic() >= deadline:
                 if conn.startswith("tcp:"):
                     raise NoVehicleError(f"{conn} accepted no connection within {timeout_s:.0f} "

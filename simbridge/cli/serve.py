@@ -28,13 +28,13 @@ from simbridge.autopilot.rules import AutopilotError, AutopilotRules
 from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.geo import Home, parse_home
-from simbridge.mavlink.link import LinkError, MavlinkLink
+from simbridge.mavlink.link import LinkOpenError, MavlinkLink
 from simbridge.mavlink.persona import Persona
 from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.realtime.loop import RealtimeLoop
 from simbridge.realtime.video import MjpegServer, VideoError
-from simbridge.sensors.camera import Camera, CameraError, CameraParams
+from simbridge.sensors.camera import Camera, CameraParams, RenderError
 from simbridge.vehicle.controller_params import CONTROLLER_PRESETS, ControllerError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams
 from simbridge.world.track import TrackError, random_track, resolve_track
@@ -133,7 +133,7 @@ def parse_camera_size(text: str) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError as exc:
-        raise CameraError(f"--camera-size {text!r} must be WIDTHxHEIGHT, e.g. 160x120") from exc
+        raise RenderError(f"--camera-size {text!r} must be WIDTHxHEIGHT, e.g. 160x120") from exc
     return w, h
 
 
@@ -184,8 +184,8 @@ def stop_on_signals(stop: threading.Event) -> Iterator[None]:
             signal.signal(s, h)
 
 
-_CONFIG_ERRORS = (TrackError, FloorError, CameraError, ControllerError, AutopilotError, LinkError,
-                  VideoError, ValueError)
+_CONFIG_ERRORS = (TrackError, FloorError, RenderError, ControllerError, AutopilotError,
+                  LinkOpenError, VideoError, ValueError)
 
 
 def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> int:

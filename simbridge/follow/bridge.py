@@ -48,7 +48,7 @@ from simbridge.follow.telemetry import (
 )
 from simbridge.mavlink.camera_component import CameraComponent, is_camera_command
 from simbridge.mavlink.messages import Message
-from simbridge.sensors.camera import Camera, CameraError
+from simbridge.sensors.camera import Camera, RenderError
 from simbridge.sensors.frame_queue import FrameQueue, FrameSink
 
 M = mavlink2
@@ -294,7 +294,7 @@ class FollowBridge:
         except TelemetryUnavailableError as exc:
             self._withhold(now, exc.kind, exc.reason)
             return
-        except CameraError as exc:
+        except RenderError as exc:
             self._withhold(now, "unrenderable", f"pose not renderable: {exc}")
             return
         self.frame_sink(frame, t_capture - self._t0)

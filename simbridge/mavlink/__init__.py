@@ -21,7 +21,7 @@ The protocol facts followed are in the project's MAVLINK.md; each module says wh
 from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.geo import Home
-from simbridge.mavlink.link import LinkError, MavlinkLink
+from simbridge.mavlink.link import LinkOpenError, MavlinkLink
 from simbridge.mavlink.persona import Persona
 from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
@@ -29,7 +29,7 @@ from simbridge.mavlink.server import MavlinkServer
 __all__ = [
     "CameraComponent",
     "Home",
-    "LinkError",
+    "LinkOpenError",
     "MavlinkLink",
     "MavlinkServer",
     "Persona",

@@ -38,8 +38,9 @@ def _is_loopback(host: str) -> bool:
         return False
 
 
-class LinkError(RuntimeError):
-    """A connection string pymavlink cannot open (bad syntax, port in use, no such device)."""
+class LinkOpenError(RuntimeError):
+    """A MAVLink link that cannot be opened: a connection string pymavlink cannot open (bad
+    syntax, port in use, no such device)."""
 
 
 @dataclass
@@ -73,7 +74,7 @@ class MavlinkLink:
                 conn, source_system=sysid, source_component=1, input=not udpout
             )
         except Exception as exc:  # pymavlink raises whatever its parsing hits (OverflowError...)
-            raise LinkError(
+            raise LinkOpenError(
                 f"cannot open MAVLink connection {conn!r}: {exc} (expected e.g. "
                 "udpout:127.0.0.1:14540, udpin:0.0.0.0:14550, tcpin:127.0.0.1:5760, "
                 "/dev/ttyUSB0,57600)"
@@ -82,7 +83,7 @@ class MavlinkLink:
             try:
                 self._conn.port.bind((bind_host, 0))
             except OSError as exc:
-                raise LinkError(f"cannot bind {conn!r} to {bind_host}: {exc.strerror}") from exc
+                raise LinkOpenError(f"cannot bind {conn!r} to {bind_host}: {exc.strerror}") from exc
         # MAVLink 2 framing without touching pymavlink's process-wide MAVLINK20 switch.
         mav = mavlink2.MAVLink(self._conn, srcSystem=sysid, srcComponent=1)
         mav.robust_parsing = True

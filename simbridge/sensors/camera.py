@@ -56,8 +56,8 @@ _R_CAM_TO_BODY = np.array([[0.0, -1.0, 0.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
 _EYE3 = np.eye(3)
 
 
-class CameraError(ValueError):
-    """Camera parameters out of range, or a pose that cannot be rendered."""
+class RenderError(ValueError):
+    """The simulated camera cannot render: parameters out of range, or a pose it cannot take."""
 
 
 @dataclass(frozen=True)
@@ -96,32 +96,32 @@ class CameraParams:
         for name in ("width_px", "height_px"):
             value = getattr(self, name)
             if not _is_int(value) or not 2 <= value <= MAX_SIDE_PX:
-                raise CameraError(f"{name} must be an integer in 2..{MAX_SIDE_PX}, got {value!r}")
+                raise RenderError(f"{name} must be an integer in 2..{MAX_SIDE_PX}, got {value!r}")
         if not (math.isfinite(self.fov_rad) and 0.0 < self.fov_rad < math.pi):
-            raise CameraError(
+            raise RenderError(
                 f"fov_rad must be in (0, pi) radians, got {self.fov_rad!r} "
                 f"(did you pass degrees? 45 deg = {math.radians(45.0):.6f} rad)"
             )
         if self.fov_axis not in get_args(FovAxis):
-            raise CameraError(
+            raise RenderError(
                 f"fov_axis must be one of {', '.join(get_args(FovAxis))}, got {self.fov_axis!r}"
             )
         if len(self.offset_body_m) != 3 or not all(math.isfinite(v) for v in self.offset_body_m):
-            raise CameraError(
+            raise RenderError(
                 f"offset_body_m must be three finite metres (body FRD), got {self.offset_body_m!r}"
             )
         if not (math.isfinite(self.rate_hz) and self.rate_hz > 0):
-            raise CameraError(f"rate_hz must be positive and finite, got {self.rate_hz!r}")
+            raise RenderError(f"rate_hz must be positive and finite, got {self.rate_hz!r}")
         checks = {"latency_s": self.latency_s, "noise_std": self.noise_std, "blur_px": self.blur_px}
         for name, value in checks.items():
             if not (math.isfinite(value) and value >= 0):
-                raise CameraError(f"{name} must be >= 0 and finite, got {value!r}")
+                raise RenderError(f"{name} must be >= 0 and finite, got {value!r}")
         if not (math.isfinite(self.exposure) and self.exposure > 0):
-            raise CameraError(f"exposure gain must be positive and finite, got {self.exposure!r}")
+            raise RenderError(f"exposure gain must be positive and finite, got {self.exposure!r}")
         if not _is_int(self.seed):
-            raise CameraError(f"seed must be an integer, got {self.seed!r}")
+            raise RenderError(f"seed must be an integer, got {self.seed!r}")
         if not _is_int(self.supersample) or not 1 <= self.supersample <= 4:
-            raise CameraError(f"supersample must be an integer in 1..4, got {self.supersample!r}")
+            raise RenderError(f"supersample must be an integer in 1..4, got {self.supersample!r}")
 
     @property
     def period_s(self) -> float:
@@ -137,7 +137,7 @@ class CameraParams:
     def metres_per_pixel(self, height_above_floor_m: float) -> float:
         """Floor size of one pixel at the centre of a level camera this high (camera, not CoM)."""
         if not (math.isfinite(height_above_floor_m) and height_above_floor_m > 0):
-            raise CameraError(
+            raise RenderError(
                 f"height_above_floor_m must be positive, got {height_above_floor_m!r}"
             )
         return height_above_floor_m / self.intrinsics().fx
@@ -277,13 +277,13 @@ def _check_pose(
     p = np.asarray(position_ned_m, dtype=np.float64)
     r = np.asarray(rotation_body_to_ned, dtype=np.float64)
     if p.shape != (3,) or r.shape != (3, 3):
-        raise CameraError(
+        raise RenderError(
             f"pose must be a (3,) NED position and a (3, 3) body-to-NED rotation, "
             f"got shapes {p.shape} and {r.shape}"
         )
     # One comparison catches both: NaN fails it, and so does a non-orthonormal matrix.
     if not float(np.abs(r.T @ r - _EYE3).max()) <= _ROTATION_TOL or not math.isfinite(p.sum()):
         if not (np.isfinite(p).all() and np.isfinite(r).all()):
-            raise CameraError("pose contains NaN or infinity")
-        raise CameraError("rotation_body_to_ned is not orthonormal (is the quaternion normalised?)")
+            raise RenderError("pose contains NaN or infinity")
+        raise RenderError("rotation_body_to_ned is not orthonormal (is the quaternion normalised?)")
     return p, r

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 from numpy.typing import NDArray
 
-from simbridge.sensors.camera import Camera, CameraError, CameraParams
+from simbridge.sensors.camera import Camera, CameraParams, RenderError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams
 from simbridge.world.track import Marker, Strip, Track, builtin_track
 
@@ -177,7 +177,7 @@ def test_metres_per_pixel_at_one_metre_for_both_fov_axes() -> None:
     assert vertical == pytest.approx(2 * math.tan(math.radians(22.5)) / 120)  # 6.90 mm
     assert horizontal == pytest.approx(2 * math.tan(math.radians(22.5)) / 160)  # 5.18 mm
     assert CameraParams().metres_per_pixel(2.0) == pytest.approx(2 * vertical)
-    with pytest.raises(CameraError, match="height_above_floor_m"):
+    with pytest.raises(RenderError, match="height_above_floor_m"):
         CameraParams().metres_per_pixel(0.0)
 
 
@@ -283,7 +283,7 @@ def test_camera_under_the_floor_or_off_the_raster_sees_floor_colour(
 )
 def test_bad_pose_raises(position: Any, r: Any, match: str, builtin_floor: FloorMap) -> None:
     cam = Camera(CameraParams(), builtin_floor)
-    with pytest.raises(CameraError, match=match):
+    with pytest.raises(RenderError, match=match):
         cam.render(position, r)
 
 
@@ -308,7 +308,7 @@ def test_bad_pose_raises(position: Any, r: Any, match: str, builtin_floor: Floor
     ],
 )
 def test_bad_camera_params_raise(kwargs: dict[str, Any], match: str) -> None:
-    with pytest.raises(CameraError, match=match):
+    with pytest.raises(RenderError, match=match):
         CameraParams(**kwargs)
 
 
