@@ -25,6 +25,7 @@ from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
+from simbridge.mavlink import messages
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.messages import Message, Reply
 from simbridge.mavlink.params import INT8, INT16, INT32, REAL32, Param, ParamEncoding, ParamTable
@@ -148,12 +149,7 @@ class ArduPilotStack:
         return base, mode, status
 
     def autopilot_version(self, sysid: int) -> Message:
-        major, minor, patch = COPTER_VERSION
-        sw = (major << 24) | (minor << 16) | (patch << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
-        return M.MAVLink_autopilot_version_message(
-            CAPABILITIES, sw, 0, 0, 0, list(b"simbrdg\x00"), [0] * 8, [0] * 8, 0, 0,
-            0x5349_4D42_0000_0000 | sysid,
-        )
+        return messages.autopilot_version(CAPABILITIES, COPTER_VERSION, sysid)
 
     # ------------------------------------------------------------ modes
     def _switch(self, p: PersonaContext, t_s: float, mode: int) -> int:

@@ -109,18 +109,18 @@ class MavlinkLink:
                 self.stats.send_errors += 1
                 log.warning("link %s: cannot pack %s: %s", self.name, msg.get_type(), exc)
                 return
-            if self._write(buf):
-                self.stats.sent += 1
-            else:
-                self.stats.send_errors += 1
+            self._send_counted(buf)
 
     def send_raw(self, buf: bytes) -> None:
         """Send an already packed packet as is (forwarding another component's message)."""
         with self._lock:
-            if self._write(buf):
-                self.stats.sent += 1
-            else:
-                self.stats.send_errors += 1
+            self._send_counted(buf)
+
+    def _send_counted(self, buf: bytes) -> None:
+        if self._write(buf):
+            self.stats.sent += 1
+        else:
+            self.stats.send_errors += 1
 
     def _write(self, buf: bytes) -> bool:
         conn = self._conn

@@ -201,6 +201,19 @@ def position_target_local_ned(
     )
 
 
+def autopilot_version(
+    capabilities: int, version: tuple[int, int, int], sysid: int
+) -> mav.MAVLink_autopilot_version_message:
+    """AUTOPILOT_VERSION of an official release ``version`` (major, minor, patch); the uid is
+    "SIMB" + sysid (stable, unique enough)."""
+    major, minor, patch = version
+    sw = (major << 24) | (minor << 16) | (patch << 8) | mav.FIRMWARE_VERSION_TYPE_OFFICIAL
+    return mav.MAVLink_autopilot_version_message(
+        capabilities, sw, 0, 0, 0, list(b"simbrdg\x00"), [0] * 8, [0] * 8, 0, 0,
+        0x5349_4D42_0000_0000 | sysid,
+    )  # fmt: skip
+
+
 def statustext_chunks(
     severity: int, text: str, text_id: int
 ) -> list[mav.MAVLink_statustext_message]:

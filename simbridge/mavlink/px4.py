@@ -23,6 +23,7 @@ from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, FlightMode, Severity
+from simbridge.mavlink import messages
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.messages import Message, Reply
 from simbridge.mavlink.params import INT32, REAL32, Param, ParamEncoding, ParamTable
@@ -158,12 +159,7 @@ class Px4Stack:
         return base, MODE_OF[ap.mode], status
 
     def autopilot_version(self, sysid: int) -> Message:
-        major, minor, patch = PX4_VERSION
-        sw = (major << 24) | (minor << 16) | (patch << 8) | M.FIRMWARE_VERSION_TYPE_OFFICIAL
-        return M.MAVLink_autopilot_version_message(
-            CAPABILITIES, sw, 0, 0, 0, list(b"simbrdg\x00"), [0] * 8, [0] * 8, 0, 0,
-            0x5349_4D42_0000_0000 | sysid,  # "SIMB" + sysid: a stable, unique-ish uid
-        )
+        return messages.autopilot_version(CAPABILITIES, PX4_VERSION, sysid)
 
     # ------------------------------------------------------------ modes
     def _switch(self, p: PersonaContext, t_s: float, main: int, sub: int) -> int:

@@ -57,7 +57,7 @@ _EYE3 = np.eye(3)
 
 
 class RenderError(ValueError):
-    """The simulated camera cannot render: parameters out of range, or a pose it cannot take."""
+    """The simulated camera cannot render: parameters out of range, or an impossible pose."""
 
 
 @dataclass(frozen=True)

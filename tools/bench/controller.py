@@ -31,30 +31,25 @@ from pathlib import Path
 from types import ModuleType
 from typing import Any
 
+from simbridge.autopilot.estimate import EstimatedState
 from simbridge.vehicle import controller as current
 from simbridge.vehicle.controller_params import CONTROLLER_PRESETS
 from simbridge.vehicle.quadrotor import MamboParams, Quadrotor
 
 CONTROLLER_PATH = "simbridge/vehicle/controller.py"
 DT_S = 1.0 / 200.0  # the autopilot's default physics step
-_FIELDS = (
-    "n_m", "e_m", "d_m", "vn_m_s", "ve_m_s", "vd_m_s", "qw", "qx", "qy", "qz",
-    "p_rad_s", "q_rad_s", "r_rad_s",
-)  # fmt: skip
 _CORNERS = ((0.0, 0.0, -1.1), (1.0, 0.0, -1.1), (1.0, 1.0, -1.0), (0.0, 1.0, -1.2))
 
 
-class _State:
-    """A frozen copy of the vehicle state (what a controller reads)."""
-
-    __slots__ = _FIELDS
-
-    def __init__(self, v: Quadrotor) -> None:
-        for name in _FIELDS:
-            setattr(self, name, getattr(v, name))
+Sample = tuple[EstimatedState, tuple[float, float, float], float]
 
 
-Sample = tuple[_State, tuple[float, float, float], float]
+def _copy(v: Quadrotor) -> EstimatedState:
+    """The vehicle state a controller reads, copied."""
+    state = EstimatedState()
+    for name in EstimatedState.__slots__:
+        setattr(state, name, getattr(v, name))
+    return state
 
 
 @dataclass(frozen=True)
@@ -76,7 +71,7 @@ def flight(preset: str, steps: int) -> list[Sample]:
     for k in range(steps):
         target = _CORNERS[(k * len(_CORNERS)) // steps]
         yaw = 0.3 if k > steps // 2 else 0.0
-        state = _State(vehicle)
+        state = _copy(vehicle)
         out.append((state, target, yaw))
         vehicle.step(DT_S, ctl.update(DT_S, state, target, yaw))
     return out
