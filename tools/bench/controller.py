@@ -3,7 +3,8 @@
 
 The states come from one closed-loop flight per preset (take off, then fly the corners of a
 square); every repetition replays them through a fresh controller, and the median over the
-repetitions is printed. With ``--baseline REV`` the controllers of that git revision are
+repetitions is printed. Times are this thread's CPU time, so other processes' load counts only
+through the caches they share. With ``--baseline REV`` the controllers of that git revision are
 loaded into the same process and timed interleaved with the current ones, on the same states:
 the median of the per-repetition ratios current / baseline is printed (below 1: faster), and
 whether the thrusts are the same to the bit.
@@ -36,7 +37,6 @@ from simbridge.vehicle import controller as current
 from simbridge.vehicle.controller_params import CONTROLLER_PRESETS
 from simbridge.vehicle.quadrotor import MamboParams, Quadrotor
 
-CONTROLLER_PATH = "simbridge/vehicle/controller.py"
 DT_S = 1.0 / 200.0  # the autopilot's default physics step
 _CORNERS = ((0.0, 0.0, -1.1), (1.0, 0.0, -1.1), (1.0, 1.0, -1.0), (0.0, 1.0, -1.2))
 
@@ -110,7 +110,8 @@ def _create(module: Any, preset: str) -> Any:
 
 
 def replay(module: Any, preset: str, samples: Sequence[Sample]) -> tuple[float, list[Any]]:
-    """Seconds to run every sample through a fresh controller, and its thrusts."""
+    """CPU seconds (this thread's) to run every sample through a fresh controller, and its
+    thrusts."""
     ctl = _create(module, preset)
     update: Callable[..., Any] = ctl.update
     dt = DT_S
