@@ -30,7 +30,7 @@ from simbridge.harness.flights import (
 from simbridge.lockstep.metrics import FlightRecord, Metrics, compute_metrics, format_table
 from simbridge.lockstep.runner import LockstepParams
 from simbridge.sensors.camera import CameraParams
-from simbridge.vehicle.controller import CONTROLLER_PRESETS
+from simbridge.vehicle.controller_params import CONTROLLER_PRESETS
 from simbridge.world.track import TrackError
 
 log = logging.getLogger(__name__)

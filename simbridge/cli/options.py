@@ -17,7 +17,7 @@ from contextlib import contextmanager
 from types import FrameType
 
 from simbridge.realtime.video import MjpegServer
-from simbridge.sensors.camera import CameraError
+from simbridge.sensors.camera import RenderError
 from simbridge.world.track import Track, random_track, resolve_track
 
 log = logging.getLogger(__name__)
@@ -49,11 +49,11 @@ def add_camera_size_argument(group: ArgumentGroup) -> None:
 
 
 def parse_camera_size(text: str) -> tuple[int, int]:
-    """``WxH`` (e.g. 160x120) as (width, height) pixels; :class:`CameraError` otherwise."""
+    """``WxH`` (e.g. 160x120) as (width, height) pixels; :class:`RenderError` otherwise."""
     try:
         w, h = (int(v) for v in text.lower().split("x"))
     except ValueError as exc:
-        raise CameraError(f"--camera-size {text!r} must be WIDTHxHEIGHT, e.g. 160x120") from exc
+        raise RenderError(f"--camera-size {text!r} must be WIDTHxHEIGHT, e.g. 160x120") from exc
     return w, h
 
 

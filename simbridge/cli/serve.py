@@ -19,7 +19,7 @@ import threading
 import time
 from contextlib import ExitStack
 
-from simbridge.autopilot.commands import Autopilot
+from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
 from simbridge.cli.options import (
@@ -32,17 +32,17 @@ from simbridge.cli.options import (
     parse_camera_size,
     stop_on_signals,
 )
-from simbridge.mavlink.ardupilot import ArduPilotPersona
+from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.common import Persona
 from simbridge.mavlink.geo import Home, parse_home
-from simbridge.mavlink.link import LinkError, MavlinkLink
-from simbridge.mavlink.px4 import Px4Persona
+from simbridge.mavlink.link import LinkOpenError, MavlinkLink
+from simbridge.mavlink.persona import Persona
+from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.realtime.loop import RealtimeLoop
 from simbridge.realtime.video import MjpegServer, VideoError
-from simbridge.sensors.camera import Camera, CameraError, CameraParams
-from simbridge.vehicle.controller import CONTROLLER_PRESETS, ControllerError
+from simbridge.sensors.camera import Camera, CameraParams, RenderError
+from simbridge.vehicle.controller_params import CONTROLLER_PRESETS, ControllerError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams
 from simbridge.world.track import TrackError
 
@@ -137,8 +137,8 @@ def _connections(args: argparse.Namespace) -> list[tuple[str, str]]:
     return [(c, "onboard") for c in onboard] + [(c, "gcs") for c in gcs]
 
 
-_CONFIG_ERRORS = (TrackError, FloorError, CameraError, ControllerError, AutopilotError, LinkError,
-                  VideoError, ValueError)
+_CONFIG_ERRORS = (TrackError, FloorError, RenderError, ControllerError, AutopilotError,
+                  LinkOpenError, VideoError, ValueError)
 
 
 def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
@@ -176,9 +176,9 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
         component = CameraComponent(cam_params, video.stream_url, args.sysid)
     persona: Persona
     if args.persona == "ardupilot":
-        persona = ArduPilotPersona(ap, args.home, args.sysid, time.time(), args.stream_rate)
+        persona = ardupilot_persona(ap, args.home, args.sysid, time.time(), args.stream_rate)
     else:
-        persona = Px4Persona(ap, args.home, args.sysid, time.time())
+        persona = px4_persona(ap, args.home, args.sysid, time.time())
     links = []
     for conn, profile in _connections(args):
         link = MavlinkLink(conn, args.sysid, args.bind, profile)

@@ -20,7 +20,7 @@ from simbridge.follow.pose import (
     TrackPlacement,
     slerp,
 )
-from simbridge.vehicle.quadrotor import euler_from_quaternion, quaternion_from_euler
+from simbridge.vehicle.rotation import euler_from_quaternion, quaternion_from_euler
 
 LEVEL = (1.0, 0.0, 0.0, 0.0)
 

@@ -11,7 +11,7 @@ import pytest
 from pymavlink.dialects.v20 import all as M  # noqa: N812 (pymavlink's module is 'all')
 
 from simbridge.follow import telemetry
-from simbridge.vehicle.quadrotor import euler_from_quaternion, quaternion_from_euler
+from simbridge.vehicle.rotation import euler_from_quaternion, quaternion_from_euler
 
 
 def test_messages_become_samples() -> None:
