@@ -61,7 +61,7 @@ from companion.core.types import Setpoint
 
 log = logging.getLogger(__name__)
 
-POSITION_YAW_MASK = 0x09F8  # MAVLINK.md: position + yaw, what MAVSDK sends
+POSITION_YAW_MASK = 0x09F8  # docs/mavlink.md: position + yaw, what MAVSDK sends
 _PX4_OFFBOARD = 6  # PX4 main mode
 _PX4_SUB_LOITER, _PX4_SUB_LAND = 3, 6
 _AP_GUIDED, _AP_LOITER, _AP_LAND = 4, 5, 9

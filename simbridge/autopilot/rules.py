@@ -1,6 +1,6 @@
 """The autopilot's parameters: :class:`AutopilotRules`, where PX4 and ArduPilot Copter differ
-(MAVLINK.md), and :class:`EstimateNoise`, the noise on its estimate; :class:`AutopilotError` for
-a bad configuration."""
+(docs/mavlink.md), and :class:`EstimateNoise`, the noise on its estimate; :class:`AutopilotError`
+for a bad configuration."""
 
 from __future__ import annotations
 
@@ -16,7 +16,7 @@ class AutopilotError(ValueError):
 
 @dataclass(frozen=True)
 class AutopilotRules:
-    """Where PX4 and ArduPilot Copter behave differently (defaults: PX4; see MAVLINK.md)."""
+    """Where PX4 and ArduPilot Copter behave differently (defaults: PX4; docs/mavlink.md)."""
 
     name: str = "px4"
     offboard_requires_stream: bool = True  # PX4: setpoints must stream before OFFBOARD
@@ -31,7 +31,7 @@ class AutopilotRules:
     takeoff_in_offboard: bool = False  # ArduPilot: NAV_TAKEOFF only in GUIDED, which it stays
     # in, holding the take-off point; PX4: AUTO.TAKEOFF, then AUTO.LOITER (HOLD)
     takeoff_refusal: CommandResult = CommandResult.DENIED  # PX4 denies; ArduPilot: FAILED
-    takeoff_altitude_m: float = 1.1  # MIS_TAKEOFF_ALT, set to the mission's z_H (ALGORITHM.md)
+    takeoff_altitude_m: float = 1.1  # MIS_TAKEOFF_ALT, the mission's z_H (docs/algorithm.md)
     takeoff_speed_m_s: float = 1.5  # PX4 MPC_TKO_SPEED
     land_speed_m_s: float = 0.7  # PX4 MPC_LAND_SPEED
     land_detect_s: float = 0.5  # still on the floor this long = landed (ours; PX4's detector

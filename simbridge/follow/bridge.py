@@ -88,7 +88,7 @@ class FollowParams:
     origin_ne_m: tuple[float, float] | None = None
     yaw_rad: float = 0.0  # the track's north axis, clockwise from local north
     floor_down_m: float = 0.0  # local down of the floor: PX4/ArduPilot's local origin height
-    compid: int = M.MAV_COMP_ID_CAMERA  # 100, the first camera id (MAVLINK.md)
+    compid: int = M.MAV_COMP_ID_CAMERA  # 100, the first camera id (docs/mavlink.md)
     sysid: int | None = None  # None: the vehicle's (a camera shares its autopilot's id)
     heartbeat_period_s: float = 1.0  # MAVLink heartbeat convention
     vehicle_timeout_s: float = 3.0  # silence after which the vehicle is said lost (MAVSDK's 3 s)

@@ -1,4 +1,4 @@
-"""The numbers the competition judges, from one definition (shared/DESIGN.md, "Metrics").
+"""The numbers the competition judges, from one definition (docs/design.md, "Metrics").
 
 - mission time: from the take-off command to touch-down;
 - path error: horizontal distance from the vehicle to the line's centre, sampled at the planner

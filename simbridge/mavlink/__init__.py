@@ -15,7 +15,7 @@ Layers, outside in:
 * :mod:`.messages`, :mod:`.statustext`, :mod:`.streams`, :mod:`.params`, :mod:`.geo` -- pure
   helpers.
 
-The protocol facts followed are in the project's MAVLINK.md; each module says what it imitates.
+The protocol facts followed are in docs/mavlink.md; each module says what it imitates.
 """
 
 from simbridge.mavlink.ardupilot import ardupilot_persona

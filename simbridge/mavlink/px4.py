@@ -35,7 +35,7 @@ M = mavlink2
 MAIN_MANUAL, MAIN_ALTCTL, MAIN_POSCTL, MAIN_AUTO, MAIN_ACRO, MAIN_OFFBOARD = 1, 2, 3, 4, 5, 6
 SUB_READY, SUB_TAKEOFF, SUB_LOITER, SUB_MISSION, SUB_RTL, SUB_LAND = 1, 2, 3, 4, 5, 6
 SUB_PRECLAND = 9
-PX4_VERSION = (1, 14, 0)  # the PX4 release whose behaviour this persona follows (MAVLINK.md)
+PX4_VERSION = (1, 14, 0)  # the PX4 release this persona follows (docs/mavlink.md)
 
 _MAIN_NAMES = {1: "Manual", 2: "Altitude", 3: "Position", 4: "Auto", 5: "Acro", 6: "Offboard",
                7: "Stabilized", 8: "Rattitude"}
@@ -83,7 +83,7 @@ GCS_RATES_HZ: Mapping[int, float] = {  # PX4 MAVLINK_MODE_NORMAL
     M.MAVLINK_MSG_ID_SYS_STATUS: 1.0,
     M.MAVLINK_MSG_ID_VFR_HUD: 4.0,
 }
-CAPABILITIES = (  # MAVLINK.md: what PX4 advertises and MAVSDK checks
+CAPABILITIES = (  # docs/mavlink.md: what PX4 advertises and MAVSDK checks
     M.MAV_PROTOCOL_CAPABILITY_MAVLINK2
     | M.MAV_PROTOCOL_CAPABILITY_COMMAND_INT
     | M.MAV_PROTOCOL_CAPABILITY_MISSION_INT

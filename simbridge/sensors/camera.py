@@ -83,7 +83,7 @@ class CameraParams:
     height_px: int = 120  # paper Table I
     fov_rad: float = math.radians(45.0)  # VRML97 Viewpoint fieldOfView default 0.785398 rad
     fov_axis: FovAxis = "vertical"  # VRML97: fieldOfView is the minimum angle (smaller side)
-    offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.1)  # ALGORITHM.md: 0.1 m below CoM
+    offset_body_m: tuple[float, float, float] = (0.0, 0.0, 0.1)  # docs/algorithm.md: 0.1 m below
     rate_hz: float = 5.0  # paper: T_IPS = 0.2 s
     latency_s: float = 0.0  # ideal camera; no published figure for the Mambo's
     noise_std: float = 0.0  # Gaussian pixel noise, 8-bit units; off (the world renders clean)

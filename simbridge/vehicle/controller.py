@@ -14,7 +14,7 @@ Two presets, chosen by name with :func:`~simbridge.vehicle.controller_params.con
 Both hold yaw at the target yaw, limit speed and tilt, and run every physics step. All state is
 scalar floats (see :mod:`simbridge.vehicle.quadrotor` for why). Each reads its per-step
 constants from a slotted frozen dataclass (``gains``): as fast as unpacking them from a tuple
-into locals, within 1 % either way (``python tools/bench/controller.py``, 1.8 us per Minidrone
+into locals, within 1 % either way (``redline-bench-controller``, 1.8 us per Minidrone
 update, 2.9 us per cascade update).
 """
 

@@ -33,7 +33,7 @@ class ControllerParams:
 
 @dataclass(frozen=True)
 class MinidroneParams(ControllerParams):
-    """MathWorks Parrot Minidrone controller (gains from ALGORITHM.md, the competition model)."""
+    """MathWorks Parrot Minidrone controller (gains: docs/algorithm.md, the competition model)."""
 
     name: str = "simulink"
     xy_speed_max_m_s: float = 0.6  # ours: the lead is clipped to v_max * D / P (0.25 m);

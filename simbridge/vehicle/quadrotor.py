@@ -31,13 +31,13 @@ class VehicleError(ValueError):
 class MamboParams:
     """Physical parameters of the simulated vehicle (defaults: the Parrot Mambo)."""
 
-    mass_kg: float = 0.063  # MathWorks Parrot Mambo parameters (ALGORITHM.md "Vehicle")
+    mass_kg: float = 0.063  # MathWorks Parrot Mambo parameters (docs/algorithm.md)
     inertia_kg_m2: tuple[float, float, float] = (5.82857e-5, 7.16914e-5, 1.0e-4)  # same source
     arm_m: float = 0.0624  # CoM to rotor axis, same source
     rotor_radius_m: float = 0.033  # same source (2 blades)
     thrust_coefficient: float = 0.0107  # Ct, same source; torque Cq = Ct * sqrt(Ct / 2)
-    max_thrust_per_rotor_n: float = 0.33  # ALGORITHM.md: ~0.33 N, thrust-to-weight ~2.1
-    motor_time_constant_s: float = 0.05  # first-order rotor lag, PX4 SIH default (ALGORITHM.md)
+    max_thrust_per_rotor_n: float = 0.33  # docs/algorithm.md: ~0.33 N, thrust-to-weight ~2.1
+    motor_time_constant_s: float = 0.05  # first-order rotor lag, as PX4 SIH (docs/algorithm.md)
     air_density_kg_m3: float = 1.225  # ISA sea level; only used to report rotor speed
     gravity_m_s2: float = 9.81  # the value the MathWorks model uses
     drag_n_s_m: tuple[float, float] = (0.003, 0.003)  # linear (rotor) drag, horizontal and

@@ -1,7 +1,7 @@
 """The red line on the floor: straight strips and an end marker, in metres, local NED.
 
 Coordinates are (north_m, east_m) relative to the vehicle's start. The CSV format is the one of
-``shared/tracks/mathworks_default.csv``: rows ``kind,north_m,east_m,width_m`` where kind is
+``simbridge/world/tracks/mathworks_default.csv``: rows ``kind,north_m,east_m,width_m`` where kind is
 ``strip_start``/``strip_end`` (consecutive pairs make a strip) or ``marker`` (width = diameter).
 Lines starting with ``#`` are comments.
 """

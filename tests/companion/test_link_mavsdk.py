@@ -17,7 +17,7 @@ from tests.support.ports import free_port
 
 
 @pytest.mark.parametrize(("given", "url"), [
-    ("udpin:0.0.0.0:14540", "udpin://0.0.0.0:14540"),  # MAVLINK.md: not "udpin://:14540"
+    ("udpin:0.0.0.0:14540", "udpin://0.0.0.0:14540"),  # docs/mavlink.md: not "udpin://:14540"
     ("udpout:192.168.1.5:14550", "udpout://192.168.1.5:14550"),
     ("tcp:127.0.0.1:5760", "tcpout://127.0.0.1:5760"),
     ("tcpin:0.0.0.0:5760", "tcpin://0.0.0.0:5760"),

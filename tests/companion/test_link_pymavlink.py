@@ -142,7 +142,7 @@ def test_heartbeat_silence_is_link_lost(px4: tuple[FakeVehicle, PymavlinkLink]) 
 
 
 @pytest.mark.parametrize(("kind", "custom_mode", "name"), [
-    (AutopilotKind.PX4, 393216, "OFFBOARD"),  # MAVLINK.md's numbers
+    (AutopilotKind.PX4, 393216, "OFFBOARD"),  # docs/mavlink.md's numbers
     (AutopilotKind.PX4, 33816576, "AUTO.TAKEOFF"),
     (AutopilotKind.PX4, 50593792, "AUTO.LOITER"),
     (AutopilotKind.PX4, 100925440, "AUTO.LAND"),

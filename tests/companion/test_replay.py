@@ -1,7 +1,7 @@
 """Replay of the recorded flights in tests/data: the core decides exactly as it did in the
 recording, the recorded IPS results say what a user saw, and changed parameters diverge.
 
-The recordings come from ``python tools/make_test_recordings.py``. When a change of the core
+The recordings come from ``redline-make-test-recordings``. When a change of the core
 is meant to change its decisions, that command makes new ones (the failure names the first
 decision that changed).
 """
@@ -24,7 +24,7 @@ from companion.replay import parse_assignment, replay
 
 DATA = Path(__file__).resolve().parents[1] / "data"
 RECORDINGS = ("straight", "corner", "degraded", "no_marker")
-REGENERATE = "if the change is intended: python tools/make_test_recordings.py"
+REGENERATE = "if the change is intended: redline-make-test-recordings"
 
 
 @functools.cache
