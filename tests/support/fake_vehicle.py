@@ -31,7 +31,8 @@ class FakeVehicle:
     """Sends to the driver's udpin port like PX4 SITL's offboard link; answers commands.
 
     ``acks`` maps a command to the MAV_RESULT to answer (None: never answer); unlisted commands
-    are ACCEPTED. ``texts`` maps a command to a STATUSTEXT sent with its ACK.
+    are ACCEPTED. ``texts`` maps a command to a STATUSTEXT sent with its ACK. ``position`` (north,
+    east, down, and their velocities) and ``yaw`` are what it reports; a test may make them NaN.
     """
 
     def __init__(self, port: int, autopilot: int = M.MAV_AUTOPILOT_PX4) -> None:
@@ -50,6 +51,8 @@ class FakeVehicle:
         self.received: list[Any] = []
         self.heartbeat = True
         self.stream_uri: str | None = None
+        self.position = (1.0, 2.0, -0.5, 0.0, 0.0, 0.0)
+        self.yaw = 0.25
         self._stop = threading.Event()
         self._thread = threading.Thread(target=self._loop, daemon=True)
 
@@ -77,8 +80,8 @@ class FakeVehicle:
                     self.mav.send(self.mav.heartbeat_encode(
                         M.MAV_TYPE_QUADROTOR, self.autopilot, self.base_mode,
                         self.custom_mode, M.MAV_STATE_STANDBY))
-                self.mav.send(self.mav.local_position_ned_encode(0, 1.0, 2.0, -0.5, 0, 0, 0))
-                self.mav.send(self.mav.attitude_encode(0, 0, 0, 0.25, 0, 0, 0))
+                self.mav.send(self.mav.local_position_ned_encode(0, *self.position))
+                self.mav.send(self.mav.attitude_encode(0, 0, 0, self.yaw, 0, 0, 0))
                 self.mav.send(self.mav.home_position_encode(0, 0, 0, 0, 0, 0, [1, 0, 0, 0],
                                                             0, 0, 0))
             try:
