@@ -92,7 +92,7 @@ class ImageProcessor:
         self.centre_rc = ((h - 1) / 2.0, (w - 1) / 2.0)
         self.r_min_px = params.r_min_px * scale
         self.r_max_px = params.r_max_px * scale
-        self._k = k = round(params.erosion_px * scale) if params.erosion_px > 0 else 0
+        self._erosion_px = k = round(params.erosion_px * scale) if params.erosion_px > 0 else 0
         self._anchor = (k - 1) // 2
         radius = params.marker_erosion_radius_px * scale
         self._disc = DiscErosion(disc_rows(math.floor(radius * radius + 1e-9)), h, w)
@@ -204,8 +204,9 @@ class ImageProcessor:
         """Run Algorithm 2 on one RGB frame; a VTP found becomes the next sector centre."""
         binary = self._binarize(self.check_frame(frame_rgb))
         mask = np.empty_like(binary)
-        if self._k > 1:
-            kernels.erode_square(binary, self._k, self._anchor, self._rows, self._cols, mask)
+        if self._erosion_px > 1:
+            kernels.erode_square(binary, self._erosion_px, self._anchor, self._rows, self._cols,
+                                 mask)
         else:
             np.copyto(mask, binary)
         marker = self._disc.erode(binary)[1] if detect_marker else (0, 0, 0)
