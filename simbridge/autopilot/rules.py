@@ -4,6 +4,7 @@ for a bad configuration."""
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, replace
 from typing import Any
 
@@ -12,6 +13,10 @@ from simbridge.autopilot.modes import CommandResult, FlightMode
 
 class AutopilotError(ValueError):
     """Bad autopilot configuration or a call that breaks the clock's order."""
+
+
+def _positive(value: float) -> bool:
+    return math.isfinite(value) and value > 0
 
 
 @dataclass(frozen=True)
@@ -41,21 +46,21 @@ class AutopilotRules:
 
     def __post_init__(self) -> None:
         bad = []
-        if self.offboard_stream_rate_hz <= 0 or self.offboard_stream_window_s <= 0:
-            bad.append("offboard stream rate and window must be > 0")
-        if self.offboard_loss_timeout_s is not None and self.offboard_loss_timeout_s <= 0:
-            bad.append("offboard_loss_timeout_s must be > 0 or None")
+        if not all(map(_positive, (self.offboard_stream_rate_hz, self.offboard_stream_window_s))):
+            bad.append("offboard stream rate and window must be finite and > 0")
+        if self.offboard_loss_timeout_s is not None and not _positive(self.offboard_loss_timeout_s):
+            bad.append("offboard_loss_timeout_s must be finite and > 0, or None")
         if self.offboard_loss_action not in (FlightMode.HOLD, FlightMode.LAND):
             bad.append("offboard_loss_action must be FlightMode.HOLD or FlightMode.LAND")
         if not 0.1 <= self.takeoff_altitude_m <= 10.0:
             bad.append(f"takeoff_altitude_m {self.takeoff_altitude_m} not in 0.1..10")
-        if self.takeoff_speed_m_s <= 0 or self.land_speed_m_s <= 0:
-            bad.append("takeoff_speed_m_s and land_speed_m_s must be > 0")
-        if self.land_detect_s < 0:
-            bad.append("land_detect_s must be >= 0")
+        if not all(map(_positive, (self.takeoff_speed_m_s, self.land_speed_m_s))):
+            bad.append("takeoff_speed_m_s and land_speed_m_s must be finite and > 0")
+        if not (math.isfinite(self.land_detect_s) and self.land_detect_s >= 0):
+            bad.append("land_detect_s must be finite and >= 0")
         for v in (self.disarm_preflight_s, self.disarm_after_land_s):
-            if v is not None and v < 0:
-                bad.append("disarm delays must be >= 0 or None")
+            if v is not None and not (math.isfinite(v) and v >= 0):
+                bad.append("disarm delays must be finite and >= 0, or None")
         if bad:
             raise AutopilotError(f"AutopilotRules {self.name!r}: " + "; ".join(bad))
 

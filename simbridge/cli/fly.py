@@ -18,7 +18,7 @@ import logging
 import sys
 from pathlib import Path
 
-from simbridge.cli.options import add_track_arguments, chosen_track
+from simbridge.cli.options import add_track_arguments, chosen_track, positive_arg
 from simbridge.harness.flights import (
     DEFAULT_PRESET,
     PRESET_NAMES,
@@ -56,7 +56,7 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--camera-rate", type=float, default=5.0, metavar="HZ",
                    help="camera frame rate (default: %(default)s Hz, the competition's)")
     p.add_argument("--seed", type=int, default=0, help="simulation seed (default: %(default)s)")
-    p.add_argument("--max-time", type=float, default=180.0, metavar="S",
+    p.add_argument("--max-time", type=positive_arg, default=180.0, metavar="S",
                    help="simulated seconds before giving up (default: %(default)s)")
     p.add_argument("--out", type=Path, metavar="DIR",
                    help="write trajectory.csv and the track and velocity plots to DIR")

@@ -27,6 +27,43 @@ DEFAULT_VIDEO_PORT = 8090  # ours: clear of RTSP's 8554, QGC's UDP 5600 and the 
 ArgumentGroup = argparse.ArgumentParser | argparse._ArgumentGroup
 
 
+def positive_arg(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
+        raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
+    return value
+
+
+def port_arg(text: str) -> int:
+    """An argparse type: a TCP/UDP port, 0..65535 (0: any free port)."""
+    port = int(text)
+    if not 0 <= port <= 65535:
+        raise argparse.ArgumentTypeError(f"port {port} is not in 0..65535")
+    return port
+
+
+def mavlink_id_arg(text: str) -> int:
+    """An argparse type: a MAVLink system or component id, 1..255."""
+    value = int(text)
+    if not 1 <= value <= 255:
+        raise argparse.ArgumentTypeError(f"{value} is not a MAVLink id (1..255)")
+    return value
+
+
+def connection_arg(text: str) -> str:
+    """An argparse type: a pymavlink connection string whose port, if it names one, is valid."""
+    kind, sep, rest = text.partition(":")
+    if sep and kind in ("udpin", "udpout", "udp", "tcp", "tcpin"):
+        host, sep, port_text = rest.rpartition(":")
+        if not (sep and host and port_text.isdigit()):
+            raise argparse.ArgumentTypeError(f"{text!r}: want {kind}:HOST:PORT")
+        port, lowest = int(port_text), 0 if kind in ("udpin", "udp", "tcpin") else 1
+        if not lowest <= port <= 65535:
+            raise argparse.ArgumentTypeError(f"{text!r}: port {port} is not in {lowest}..65535")
+    return text
+
+
 def add_track_arguments(group: ArgumentGroup) -> None:
     """--track and --random-track; :func:`chosen_track` reads them back."""
     group.add_argument("--track", default="mathworks_default",
@@ -59,7 +96,7 @@ def parse_camera_size(text: str) -> tuple[int, int]:
 
 def add_video_arguments(group: ArgumentGroup) -> None:
     """--video-port and --video-host; :func:`open_video` serves them (with --bind)."""
-    group.add_argument("--video-port", metavar="PORT", type=int, default=DEFAULT_VIDEO_PORT,
+    group.add_argument("--video-port", metavar="PORT", type=port_arg, default=DEFAULT_VIDEO_PORT,
                        help="HTTP port of the MJPEG stream (0: any free port)")
     group.add_argument("--video-host", metavar="HOST", default=None,
                        help="host the advertised stream URL names (default: --bind; with a "
@@ -78,7 +115,7 @@ def open_video(args: argparse.Namespace) -> MjpegServer:
 
 def add_duration_argument(parser: argparse.ArgumentParser) -> None:
     """--duration S: how long a real-time command runs (default: until stopped)."""
-    parser.add_argument("--duration", metavar="S", type=float, default=None,
+    parser.add_argument("--duration", metavar="S", type=positive_arg, default=None,
                         help="stop after this many seconds (default: run until Ctrl-C)"
                         "%(default).0s")
 

@@ -28,6 +28,8 @@ from simbridge.cli.options import (
     add_track_arguments,
     add_video_arguments,
     chosen_track,
+    connection_arg,
+    mavlink_id_arg,
     open_video,
     parse_camera_size,
     stop_on_signals,
@@ -59,17 +61,18 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--persona", choices=("px4", "ardupilot"), default="px4",
                    help="which autopilot to impersonate")
     # "%(default).0s" prints nothing: it stops the defaults formatter adding "(default: None)".
-    g.add_argument("--mavlink", metavar="CONN", action="append", default=None,
+    g.add_argument("--mavlink", metavar="CONN", action="append", default=None, type=connection_arg,
                    help="a pymavlink connection with offboard-API stream rates; repeatable "
                    f"(default: px4 {PX4_OFFBOARD_CONN}, ardupilot tcpin:BIND:{ARDUPILOT_PORT})"
                    "%(default).0s")
-    g.add_argument("--gcs", metavar="CONN", action="append", default=None,
+    g.add_argument("--gcs", metavar="CONN", action="append", default=None, type=connection_arg,
                    help="a ground-station connection (PX4 'normal' stream rates); repeatable "
                    f"(default: px4 {PX4_GCS_CONN}, ardupilot none)%(default).0s")
     g.add_argument("--no-gcs", action="store_true", help="no default ground-station link")
     g.add_argument("--bind", metavar="HOST", default="127.0.0.1",
                    help="local address of listening sockets, udpout sources and the video server")
-    g.add_argument("--sysid", type=int, default=1, help="MAVLink system id of the vehicle")
+    g.add_argument("--sysid", type=mavlink_id_arg, default=1,
+                   help="MAVLink system id of the vehicle")
     g.add_argument("--home", metavar="LAT,LON,ALT", type=_home,
                    default="47.397742,8.545594,488.0",
                    help="where local (0, 0, 0) is, degrees and metres AMSL (PX4 SITL's home)")

@@ -1,0 +1,32 @@
+"""simbridge's options refuse what cannot work with a usage error (exit 2), before opening
+anything: ports out of range, MAVLink ids, numbers that are not finite."""
+
+from __future__ import annotations
+
+import pytest
+
+from simbridge.cli.main import main
+
+
+@pytest.mark.parametrize(("argv", "message"), [
+    (["serve", "--mavlink", "udpout:127.0.0.1:99999"],
+     "argument --mavlink: 'udpout:127.0.0.1:99999': port 99999 is not in 1..65535"),
+    (["serve", "--gcs", "tcp:127.0.0.1:0"], "'tcp:127.0.0.1:0': port 0 is not in 1..65535"),
+    (["serve", "--mavlink", "udpin:0.0.0.0"], "'udpin:0.0.0.0': want udpin:HOST:PORT"),
+    (["serve", "--video-port", "99999"], "argument --video-port: port 99999 is not in 0..65535"),
+    (["serve", "--sysid", "999"], "argument --sysid: 999 is not a MAVLink id (1..255)"),
+    (["serve", "--duration", "nan"], "argument --duration: must be a finite number > 0, got nan"),
+    (["fly", "--max-time", "inf"], "argument --max-time: must be a finite number > 0, got inf"),
+])
+def test_a_bad_option_is_a_usage_error(argv: list[str], message: str,
+                                       capsys: pytest.CaptureFixture[str]) -> None:
+    with pytest.raises(SystemExit) as stopped:
+        main(argv)
+    assert stopped.value.code == 2
+    assert message in capsys.readouterr().err
+
+
+def test_a_nan_failsafe_timeout_is_refused_not_silently_disabled(
+        caplog: pytest.LogCaptureFixture) -> None:
+    assert main(["serve", "--offboard-loss-timeout", "nan", "--no-video"]) == 2
+    assert "offboard_loss_timeout_s must be finite and > 0" in caplog.text
