@@ -77,6 +77,7 @@ class Persona:
             M.MAV_CMD_GET_MESSAGE_INTERVAL: self._cmd_interval,
         }
         self._schedules: dict[str, StreamSchedule] = {}
+        self.bad_commands = 0  # commands answered FAILED for parameters no handler could use
 
     @property
     def name(self) -> str:
@@ -207,6 +208,11 @@ class Persona:
         else:
             try:
                 code, follow = handler(t_s, args)
+            except (ValueError, OverflowError) as exc:  # a parameter no handler can use
+                self.bad_commands += 1
+                log.warning("command %d from %d/%d failed: bad parameters %s (%s)", args.command,
+                            args.src_system, args.src_component, args.params, exc)
+                code = CommandResult.FAILED
             except Exception:  # a handler bug must never kill the vehicle: answer FAILED
                 log.exception("command %d failed", args.command)
                 code = CommandResult.FAILED
