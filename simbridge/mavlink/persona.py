@@ -243,7 +243,7 @@ class Persona:
         return self.ap.land(t_s), []
 
     def _cmd_request_message(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
-        msg_id = round(c.p(1))
+        msg_id = c.message_id(1)
         if msg_id == M.MAVLINK_MSG_ID_AUTOPILOT_VERSION:
             return CommandResult.ACCEPTED, [self.stack.autopilot_version(self.sysid)]
         if msg_id in STREAMABLE:
@@ -261,10 +261,12 @@ class Persona:
     def _cmd_interval(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
         """SET_MESSAGE_INTERVAL (511) and GET_MESSAGE_INTERVAL (510), for the asking link."""
         sched = self._schedules.get(c.link_name)
-        msg_id = round(c.p(1))
+        msg_id = c.message_id(1)
         if sched is None:
             return CommandResult.FAILED, []
         if c.command == M.MAV_CMD_GET_MESSAGE_INTERVAL:
+            if msg_id > 0xFFFF:  # MESSAGE_INTERVAL carries a 16-bit id
+                return CommandResult.UNSUPPORTED, []
             return CommandResult.ACCEPTED, [
                 M.MAVLink_message_interval_message(msg_id, sched.interval_us(msg_id))
             ]

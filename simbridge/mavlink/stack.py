@@ -16,6 +16,9 @@ from simbridge.mavlink.messages import Message, Reply
 from simbridge.mavlink.params import ParamEncoding, ParamTable
 
 
+MAX_MESSAGE_ID = 0xFFFFFF  # MAVLink 2 message ids are 24 bits
+
+
 @dataclass(frozen=True)
 class CommandArgs:
     """A COMMAND_LONG or COMMAND_INT, its seven parameters as floats (x, y as given)."""
@@ -30,6 +33,13 @@ class CommandArgs:
     def p(self, k: int) -> float:
         """Parameter ``k`` (1-based, as the MAVLink spec numbers them)."""
         return self.params[k - 1]
+
+    def message_id(self, k: int) -> int:
+        """Parameter ``k`` read as a MAVLink message id (24 bits); ValueError if it is none."""
+        value = round(self.p(k))  # ValueError / OverflowError for NaN and infinities
+        if not 0 <= value <= MAX_MESSAGE_ID:
+            raise ValueError(f"message id {value} not in 0..{MAX_MESSAGE_ID}")
+        return value
 
 
 class PersonaContext(Protocol):
