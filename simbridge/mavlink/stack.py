@@ -15,7 +15,6 @@ from simbridge.mavlink.geo import Home
 from simbridge.mavlink.messages import Message, Reply
 from simbridge.mavlink.params import ParamEncoding, ParamTable
 
-
 MAX_MESSAGE_ID = 0xFFFFFF  # MAVLink 2 message ids are 24 bits
 
 
