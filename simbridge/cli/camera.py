@@ -41,12 +41,12 @@ from simbridge.follow.bridge import (
     FollowBridge,
     FollowParams,
     NoVehicleError,
+    VehicleLinkLostError,
 )
-from simbridge.follow.link import FollowLink, VehicleLinkLostError
 from simbridge.follow.pose import TimingParams
 from simbridge.follow.telemetry import RequestParams
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.link import LinkOpenError
+from simbridge.mavlink.link import LinkOpenError, MavlinkLink
 from simbridge.realtime.video import VideoError
 from simbridge.sensors.camera import Camera, CameraParams, RenderError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams, TextureKind
@@ -164,14 +164,15 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> FollowBridge:
     return FollowBridge(params, link, camera, video.publish_rgb, component)
 
 
-def _open_link(conn: str, sysid: int, bind: str, timeout_s: float) -> FollowLink:
+def _open_link(conn: str, sysid: int, bind: str, timeout_s: float) -> MavlinkLink:
     """Open the link; a ``tcp:`` one is retried until ``timeout_s`` (ArduPilot SITL opens its
     SERIAL1/2 ports only once it has booted, so the bridge may be started first)."""
     deadline = time.monotonic() + timeout_s
     while True:
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # pymavlink prints its retries
-                return FollowLink(conn, sysid, bind, "onboard")
+                return MavlinkLink(conn, sysid, bind, "onboard",
+                                   tcp_lost_error=VehicleLinkLostError)
         except LinkOpenError as exc:
             if not conn.startswith("tcp:") or time.monotonic() >= deadline:
                 if conn.startswith("tcp:"):

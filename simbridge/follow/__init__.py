@@ -2,13 +2,18 @@
 
 * :mod:`.pose` -- telemetry samples, interpolation at capture times, staleness (pure);
 * :mod:`.telemetry` -- the MAVLink messages read and the stream requests sent (pure);
-* :mod:`.link` -- the MAVLink link (simbridge's, with the vehicle's system id learnt late);
 * :mod:`.bridge` -- the loop: telemetry in, frames out, camera protocol answered.
 
 The command line is :mod:`simbridge.cli.camera`.
 """
 
-from simbridge.follow.bridge import CameraConflictError, FollowBridge, FollowParams, NoVehicleError
+from simbridge.follow.bridge import (
+    CameraConflictError,
+    FollowBridge,
+    FollowParams,
+    NoVehicleError,
+    VehicleLinkLostError,
+)
 from simbridge.follow.pose import (
     FollowError,
     TelemetryStaleError,
@@ -29,4 +34,5 @@ __all__ = [
     "TelemetryUnavailableError",
     "TimingParams",
     "TrackPlacement",
+    "VehicleLinkLostError",
 ]

@@ -66,8 +66,13 @@ class CameraConflictError(FollowError):
     """Another camera component already uses our (system, component) id on this link."""
 
 
+class VehicleLinkLostError(FollowError):
+    """The vehicle closed the connection (or it failed)."""
+
+
 class Link(Protocol):
-    """What the bridge needs of its link (:class:`simbridge.follow.link.FollowLink`)."""
+    """What the bridge needs of its link (:class:`simbridge.mavlink.link.MavlinkLink`, which
+    raises :class:`VehicleLinkLostError` when opened with it as ``tcp_lost_error``)."""
 
     name: str
 

@@ -10,6 +10,12 @@ Every packet the vehicle sends carries MAVLink 2 framing and the sending compone
 sequence counter (the autopilot, compid 1, and the camera, compid 100, share a link but not a
 sequence). Bytes that are not MAVLink, or packets with a bad CRC, are counted and logged and
 never raise: a fuzzing client cannot stop the vehicle.
+
+A link that follows someone else's vehicle (``simbridge camera --follow``) learns the vehicle's
+system id only from its first HEARTBEAT, after the link is open (:meth:`MavlinkLink.set_sysid`),
+and opens a ``tcp:`` connection (a client, e.g. to ArduPilot SITL's SERIAL1 on 5762) with
+``tcp_lost_error``: the vehicle closing it raises that error instead of pymavlink's behaviour
+(printing "EOF on TCP socket" on every later read).
 """
 
 from __future__ import annotations
@@ -58,13 +64,17 @@ class MavlinkLink:
 
     ``profile`` names the stream-rate table the persona applies to this link ("onboard" for an
     offboard-API link, "gcs" for a ground station), as PX4 configures each MAVLink instance.
+    ``tcp_lost_error``: raised (with the reason) when the other end of a ``tcp:`` connection
+    closes it or the socket fails; None: pymavlink's behaviour.
     """
 
     def __init__(
-        self, conn: str, sysid: int, bind_host: str = "127.0.0.1", profile: str = "onboard"
+        self, conn: str, sysid: int, bind_host: str = "127.0.0.1", profile: str = "onboard",
+        *, tcp_lost_error: type[Exception] | None = None,
     ) -> None:
         self.name = conn
         self.profile = profile
+        self._tcp_lost_error = tcp_lost_error
         self.stats = LinkStats()
         self._lock = threading.Lock()
         self._seq: dict[int, int] = {}
@@ -95,6 +105,12 @@ class MavlinkLink:
         # a packet the next datagram completes (keeping them would swallow the next good one).
         self._datagrams = isinstance(self._conn, mavutil.mavudp)
         log.info("MAVLink link %s open (%s stream rates)", conn, profile)
+
+    def set_sysid(self, sysid: int) -> None:
+        """Send as system ``sysid`` from now on."""
+        if not 1 <= sysid <= 255:
+            raise ValueError(f"MAVLink system id must be in 1..255, got {sysid}")
+        self._mav.srcSystem = sysid
 
     def send(self, msg: mavlink2.MAVLink_message, compid: int) -> None:
         """Pack ``msg`` as (sysid, compid) with that component's next sequence number and send."""
@@ -156,10 +172,23 @@ class MavlinkLink:
             if not data:
                 self._drop_tcp_client("closed the connection")
             return data
+        if self._tcp_lost_error is not None and isinstance(conn, mavutil.mavtcp):
+            return self._recv_tcp_client(conn.port, self._tcp_lost_error)
         raw = conn.recv(_RECV_CHUNK)
         if isinstance(conn, mavutil.mavtcpin) and conn.port is not None:
             log.info("link %s: client connected", self.name)
         return raw.encode("latin-1") if isinstance(raw, str) else bytes(raw)
+
+    def _recv_tcp_client(self, port: socket.socket, lost: type[Exception]) -> bytes:
+        try:
+            data = port.recv(_RECV_CHUNK)
+        except BlockingIOError:
+            return b""
+        except OSError as exc:
+            raise lost(f"MAVLink connection {self.name} failed: {exc}") from exc
+        if not data:
+            raise lost(f"the vehicle closed the MAVLink connection {self.name}")
+        return data
 
     def _drop_tcp_client(self, why: str) -> None:
         conn = self._conn

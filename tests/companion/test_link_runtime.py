@@ -141,11 +141,7 @@ def test_vision_landing_off_the_marker_is_not_success() -> None:
     (NotReady("no LOCAL_POSITION_NED"), ExitCode.NOT_READY),
 ])
 def test_preflight_trouble_exits_before_arming(error: Exception, code: ExitCode) -> None:
-    class Failing(FakeVehicleLink):
-        def wait_ready(self, timeout_s: float) -> None:
-            raise error
-
-    link = Failing(SteppedClock())
+    link = link_with(Faults(wait_ready_error=error))
     out = fly(link)
     assert out.code is code and str(error) in out.message
     assert "arm" not in link.names()

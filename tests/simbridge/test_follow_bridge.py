@@ -17,9 +17,14 @@ from numpy.typing import NDArray
 from pymavlink.dialects.v20 import all as M  # noqa: N812 (pymavlink's module is 'all')
 
 from simbridge.cli.camera import EXIT_CONFIG, EXIT_NO_VEHICLE, add_camera_arguments, run_camera
-from simbridge.follow.bridge import CameraConflictError, FollowBridge, FollowParams
-from simbridge.follow.link import FollowLink, VehicleLinkLostError
+from simbridge.follow.bridge import (
+    CameraConflictError,
+    FollowBridge,
+    FollowParams,
+    VehicleLinkLostError,
+)
 from simbridge.mavlink.camera_component import CameraComponent
+from simbridge.mavlink.link import MavlinkLink
 from simbridge.sensors.camera import Camera, CameraParams
 from simbridge.world.floor import FloorMap
 from simbridge.world.track import parse_track_csv
@@ -200,7 +205,8 @@ def test_the_vehicle_closing_a_tcp_link_is_an_error_not_a_silent_loop() -> None:
     with socket.socket() as server:
         server.bind(("127.0.0.1", 0))
         server.listen(1)
-        link = FollowLink(f"tcp:127.0.0.1:{server.getsockname()[1]}", 1)
+        link = MavlinkLink(f"tcp:127.0.0.1:{server.getsockname()[1]}", 1,
+                           tcp_lost_error=VehicleLinkLostError)
         peer, _ = server.accept()
         peer.close()  # the vehicle goes away
         with pytest.raises(VehicleLinkLostError, match="closed the MAVLink connection"):

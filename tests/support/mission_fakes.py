@@ -27,6 +27,7 @@ class Faults:
     refuse_land_times: int = 0
     leave_offboard_after_s: float | None = None  # seconds in OFFBOARD, then HOLD (failsafe)
     telemetry_stops_after_s: float | None = None  # seconds after take-off
+    wait_ready_error: Exception | None = None  # what wait_ready raises (NotReady, NoHeartbeat)
 
 
 @dataclass
@@ -91,6 +92,8 @@ class FakeVehicleLink(vl.VehicleLink):
 
     def wait_ready(self, timeout_s: float) -> None:
         self._call("wait_ready")
+        if self.faults.wait_ready_error is not None:
+            raise self.faults.wait_ready_error
 
     def telemetry(self) -> vl.TelemetrySample | None:
         now = self.clock.now()
