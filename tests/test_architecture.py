@@ -1,6 +1,7 @@
-"""The house rules, read from the source: no import cycle, no module over 400 lines, companion
-never imports simbridge, inside simbridge only the harness imports companion, and the lockstep
-runner reaches nothing of companion.
+"""The house rules (docs/design.md), read from the source: no import cycle, no module over 400
+lines, companion never imports simbridge, inside simbridge only the harness imports companion,
+the lockstep runner reaches nothing of companion, and no class is split across modules by
+inheritance.
 
 Every module of companion/ and simbridge/ is parsed with ast. An import anywhere in a module
 counts (module level, inside functions, under ``if TYPE_CHECKING:``): each ties the modules
@@ -11,6 +12,8 @@ a module, else of ``pkg``.
 from __future__ import annotations
 
 import ast
+import importlib
+import inspect
 from collections.abc import Iterable
 from pathlib import Path
 
@@ -193,3 +196,29 @@ def test_the_lockstep_runner_reaches_nothing_of_companion(package: str) -> None:
     paths = reachable(GRAPH, [m for m in GRAPH if _in(m, package)])
     wrong = [" -> ".join(p) for m, p in sorted(paths.items()) if _in(m, "companion")]
     assert not wrong, "imports reaching companion:\n" + "\n".join(wrong)
+
+
+def _stateless_base(base: type) -> bool:
+    """A base a class in another module may extend: an exception, a Protocol, or an abstract
+    interface that holds no state of its own (no ``__init__``)."""
+    return (issubclass(base, BaseException) or bool(getattr(base, "_is_protocol", False))
+            or (inspect.isabstract(base) and "__init__" not in vars(base)))
+
+
+def test_no_class_is_split_across_modules_by_inheritance() -> None:
+    """A class extends a concrete, state-holding class only within its own module: a part that
+    needs another's state holds it (composition) instead."""
+    splits = []
+    for name in MODULES:
+        if name.endswith(".__main__"):  # runs its command when imported
+            continue
+        module = importlib.import_module(name)
+        for cls in vars(module).values():
+            if not (inspect.isclass(cls) and cls.__module__ == name):
+                continue
+            for base in cls.__bases__:
+                owner = base.__module__
+                if (owner != name and owner.split(".")[0] in PACKAGES
+                        and not _stateless_base(base)):
+                    splits.append(f"{name}.{cls.__name__}({owner}.{base.__name__})")
+    assert not splits, f"classes split across modules by inheritance: {splits}"
