@@ -155,6 +155,9 @@ def _run(args: argparse.Namespace) -> int:
     try:
         params = preset_params(args.preset, args.alpha)
         altitude = args.takeoff_alt or params.planner.height_m
+        if altitude >= params.safety.fence_height_m:
+            raise ParamError(f"--takeoff-alt {altitude} m must be below the fence's "
+                             f"safety.fence_height_m {params.safety.fence_height_m} m")
         runtime = RuntimeParams(takeoff_altitude_m=altitude, setpoint_rate_hz=args.setpoint_rate,
                                 max_time_s=args.max_time, connect_timeout_s=args.connect_timeout,
                                 on_interrupt=args.on_interrupt)

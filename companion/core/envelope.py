@@ -1,16 +1,15 @@
 """The safety envelope: which telemetry the core may act on, and where a setpoint may point.
 
-Every planner step passes through it twice:
-
-* :meth:`SafetyEnvelope.admit` checks the telemetry. It refuses values that are not finite,
-  positions farther than ``max_position_m`` from the local origin, speeds above
+* :meth:`SafetyEnvelope.admit` checks each step's telemetry. It refuses values that are not
+  finite, positions farther than ``max_position_m`` from the local origin, speeds above
   ``max_speed_m_s``, and position steps that no vehicle could make: more than
   ``max_speed_m_s`` x the time since the last admitted sample, plus ``jump_margin_m`` for the
   estimator's noise. The first admitted position is the take-off point, the fence's centre.
-* :meth:`SafetyEnvelope.clamp` keeps a setpoint inside the fence: a horizontal circle of
-  ``fence_radius_m`` around the take-off point, from the floor up to ``fence_height_m`` above
-  it. A setpoint that had to be moved is a fault: the pilot holds, then lands
-  (:class:`companion.core.pilot.Pilot`).
+* The fence is a horizontal circle of ``fence_radius_m`` around the take-off point, from the
+  floor (down = 0, as the whole core assumes) up to ``fence_height_m``. :meth:`contains` says
+  whether a setpoint is finite and inside it; a planned setpoint that is not is a fault, and
+  the pilot holds, then lands (:class:`companion.core.pilot.Pilot`). :meth:`clamp` moves a
+  finite setpoint inside, the last guard on every setpoint the pilot gives out.
 
 The envelope is pure, like the rest of the core, so a replayed flight refuses the same samples.
 """
@@ -39,13 +38,11 @@ class SafetyEnvelope:
         self.params = params
         self.origin_ned_m: tuple[float, float, float] | None = None  # the first admitted position
         self._last: _Admitted | None = None
-        self.refused = 0  # telemetry samples refused so far
 
     def admit(self, t_s: float, telemetry: Telemetry) -> str | None:
         """None if the core may act on ``telemetry``; otherwise why it may not."""
         reason = self._refusal(t_s, telemetry)
         if reason is not None:
-            self.refused += 1
             return reason
         north, east, down = telemetry.position_ned_m
         if self.origin_ned_m is None:
@@ -53,28 +50,34 @@ class SafetyEnvelope:
         self._last = _Admitted(t_s, north, east, down)
         return None
 
+    def contains(self, setpoint: Setpoint) -> bool:
+        """Whether ``setpoint`` is finite and inside the fence."""
+        return setpoint.is_finite() and self.clamp(setpoint) is setpoint
+
     def clamp(self, setpoint: Setpoint) -> Setpoint:
-        """``setpoint`` moved to the nearest point inside the fence (itself when inside)."""
+        """``setpoint`` (finite) moved to the nearest point inside the fence; itself if inside."""
         if self.origin_ned_m is None:
             raise ValueError("no telemetry admitted yet: the fence has no centre")
+        if not setpoint.is_finite():
+            raise ValueError(f"{setpoint} is not finite: no point of the fence is nearest")
         p = self.params
-        north0, east0, down0 = self.origin_ned_m
+        north0, east0, _ = self.origin_ned_m
         dn, de = setpoint.north_m - north0, setpoint.east_m - east0
         distance = math.hypot(dn, de)
-        north, east = setpoint.north_m, setpoint.east_m
-        if distance > p.fence_radius_m:
+        outside = distance > p.fence_radius_m
+        if outside:
             scale = p.fence_radius_m / distance
             north, east = north0 + dn * scale, east0 + de * scale
-        down = min(max(setpoint.down_m, down0 - p.fence_height_m), down0)
-        if (north, east, down) == (setpoint.north_m, setpoint.east_m, setpoint.down_m):
+        else:
+            north, east = setpoint.north_m, setpoint.east_m
+        down = min(max(setpoint.down_m, -p.fence_height_m), 0.0)
+        if not outside and down == setpoint.down_m:
             return setpoint
         return Setpoint(north, east, down, setpoint.yaw_rad)
 
     def _refusal(self, t_s: float, tel: Telemetry) -> str | None:
         p = self.params
-        values = (*tel.position_ned_m, *tel.velocity_ned_m_s, tel.yaw_rad, tel.roll_rad,
-                  tel.pitch_rad)
-        if not all(math.isfinite(v) for v in values):
+        if not tel.is_finite():
             return "telemetry not finite"
         north, east, down = tel.position_ned_m
         if max(abs(north), abs(east), abs(down)) > p.max_position_m:

@@ -43,6 +43,7 @@ class MissionStateMachine:
         self.state = MissionState.TAKEOFF
         self.entered_s = 0.0
         self.reason: str | None = None
+        self.fault: str | None = None  # the safety fault that holds or lands the vehicle, if any
         self._held_from = MissionState.TAKEOFF  # the state HOLDING resumes
         self._lost_since_s: float | None = None  # first loss of the current run of losses
 
@@ -51,6 +52,8 @@ class MissionStateMachine:
             self._held_from = self.state
             if self._lost_since_s is None:
                 self._lost_since_s = t_s
+        elif state in (MissionState.FOLLOWING, MissionState.END_MARKER):
+            self.fault = None  # resumed: whatever held the vehicle has cleared
         self.state, self.entered_s, self.reason = state, t_s, reason
 
     def update(
@@ -77,6 +80,7 @@ class MissionStateMachine:
         hovering = m.hover_band_m[0] <= telemetry.height_m <= m.hover_band_m[1]
         frames_stale = last_frame_s is None or t_s - last_frame_s > m.frame_timeout_s
         if fault is not None:
+            self.fault = fault
             if s is not MissionState.HOLDING:
                 self._enter(t_s, MissionState.HOLDING, fault)
         elif frames_stale and (s in VISION_STATES or (s is MissionState.TAKEOFF and hovering)):
@@ -99,6 +103,7 @@ class MissionStateMachine:
         if self.state not in (MissionState.LANDING, MissionState.SAFE_LANDING,
                               MissionState.LANDED):
             self._enter(t_s, MissionState.SAFE_LANDING, reason)
+            self.fault = reason
 
     def _on_vision(self, t_s: float, v: VisionFlags, hovering: bool, tel: Telemetry) -> None:
         s = self.state

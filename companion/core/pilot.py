@@ -39,6 +39,15 @@ class CorePilot(Protocol):
 
     def step(self, t_s: float, telemetry: Telemetry) -> Decision: ...
 
+    @property
+    def safety_fault(self) -> str | None:
+        """Why the safety envelope holds or lands the vehicle now, if it does."""
+        ...
+
+    def hold_setpoint(self) -> Setpoint | None:
+        """Where to hold now: the last admitted position, inside the fence (None: none yet)."""
+        ...
+
 
 class Pilot:
     """IPS + path planner + mission state machine for one flight."""
@@ -115,16 +124,16 @@ class Pilot:
             self._unseen = False
         state = self._update(t_s, telemetry, vision, refusal)
         planned = self._plan(t_s, state, telemetry)
-        setpoint = self.envelope.clamp(planned)
-        if setpoint is not planned:  # outside the fence: never sent; hold instead
-            fence = (f"setpoint ({planned.north_m:.2f}, {planned.east_m:.2f}, "
-                     f"{planned.down_m:.2f}) m outside the fence")
-            state = self._update(t_s, telemetry, None, fence)
-            setpoint = self.envelope.clamp(self._plan(t_s, state, telemetry))
+        if not self.envelope.contains(planned):  # never given out; hold (then land) instead
+            fault = (f"setpoint ({planned.north_m:.2f}, {planned.east_m:.2f}, "
+                     f"{planned.down_m:.2f}) m outside the fence" if planned.is_finite()
+                     else f"planned setpoint {planned} not finite")
+            state = self._update(t_s, telemetry, None, fault)
+            planned = self._plan(t_s, state, telemetry)  # from the hold anchor: finite
         return Decision(
             t_s=t_s,
             state=state,
-            setpoint=setpoint,
+            setpoint=self.envelope.clamp(planned),
             land=state in (MissionState.LANDING, MissionState.SAFE_LANDING, MissionState.LANDED),
             reason=self.mission.reason,
         )
@@ -138,6 +147,16 @@ class Pilot:
             self._anchor = self.envelope.clamp(self._hold_here(telemetry))
             self._approach.reset()
         return state
+
+    @property
+    def safety_fault(self) -> str | None:
+        return self.mission.fault
+
+    def hold_setpoint(self) -> Setpoint | None:
+        tel = self._telemetry
+        if tel is None or self._yaw_rad is None:
+            return None
+        return self.envelope.clamp(Setpoint(*tel.position_ned_m, self._yaw_rad))
 
     def _refused_from_the_start(self, t_s: float, refusal: str) -> Decision:
         """No telemetry was ever admitted: there is no position to hold, so land where it is.

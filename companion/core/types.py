@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import enum
+import math
 from dataclasses import dataclass
 
 
@@ -22,6 +23,11 @@ class Telemetry:
         """Height above the floor (the floor is the plane down = 0)."""
         return -self.position_ned_m[2]
 
+    def is_finite(self) -> bool:
+        """No NaN and no infinity anywhere."""
+        return all(map(math.isfinite, (*self.position_ned_m, *self.velocity_ned_m_s,
+                                       self.yaw_rad, self.roll_rad, self.pitch_rad)))
+
 
 @dataclass(frozen=True)
 class Setpoint:
@@ -31,6 +37,10 @@ class Setpoint:
     east_m: float
     down_m: float
     yaw_rad: float
+
+    def is_finite(self) -> bool:
+        """No NaN and no infinity anywhere."""
+        return all(map(math.isfinite, (self.north_m, self.east_m, self.down_m, self.yaw_rad)))
 
 
 class MissionState(enum.Enum):

@@ -19,7 +19,7 @@ from companion import __version__
 from companion.core.ips import IpsResult
 from companion.core.params import PilotParams
 from companion.core.pilot import CorePilot
-from companion.core.types import Decision, MissionState, Telemetry
+from companion.core.types import Decision, MissionState, Setpoint, Telemetry
 from companion.flightlog import schema as s
 from companion.flightlog.writer import FlightLogError, FlightRecorder
 
@@ -58,6 +58,13 @@ class RecordingPilot:
     @property
     def state(self) -> MissionState:
         return self.pilot.state
+
+    @property
+    def safety_fault(self) -> str | None:
+        return self.pilot.safety_fault
+
+    def hold_setpoint(self) -> Setpoint | None:
+        return self.pilot.hold_setpoint()
 
     def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult:
         if not _recordable(frame_rgb):  # the IPS rejects it before any state changes

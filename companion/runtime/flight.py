@@ -6,7 +6,7 @@ import enum
 import logging
 
 from companion.adapters.vehicle_link import CommandRefused, LinkError, LinkLost, OffboardRejected
-from companion.core.types import Decision, MissionState, Setpoint, Telemetry
+from companion.core.types import Decision, MissionState, Telemetry
 from companion.runtime.context import FlightContext
 from companion.runtime.outcome import ExitCode, Outcome
 
@@ -188,6 +188,8 @@ class Flight:
     def _why_landing(self, decision: Decision, now: float) -> tuple[ExitCode, str]:
         if decision.state is not MissionState.SAFE_LANDING:
             return ExitCode.OK, "landed on the marker"
+        if self.pilot.safety_fault is not None:
+            return ExitCode.SAFETY, f"{decision.reason}; landed off the marker"
         stale = self.last_frame_s is None or (
             now - self.last_frame_s > self.params.mission.frame_timeout_s)
         code = ExitCode.FRAMES_STOPPED if stale else ExitCode.LINE_LOST
@@ -204,10 +206,9 @@ class Flight:
             self.link.land()
         except CommandRefused as exc:
             log.error("%s; holding position and asking again in 2 s", exc)
-            sample = self.link.telemetry()
-            if sample is not None:
-                north, east, down = sample.telemetry.position_ned_m
-                self.streamer.update(Setpoint(north, east, down, sample.telemetry.yaw_rad))
+            hold = self.pilot.hold_setpoint()
+            if hold is not None:
+                self.streamer.update(hold)
             self.streamer.start()
             self.land_retry_s = now + 2.0
         except LinkLost as exc:

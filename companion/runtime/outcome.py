@@ -17,6 +17,7 @@ hold mode) and exits with one of these codes:
     10  FRAMES_STOPPED     camera frames stopped: held, then landed off the marker
     11  LINK_LOST          heartbeat or position telemetry stopped
     12  TIMEOUT            the mission took longer than max_time_s; the vehicle was landed
+    13  SAFETY             the safety envelope refused telemetry or a setpoint: held, landed
     130 INTERRUPTED        Ctrl-C: landed (default) or left holding, as asked
 """
 
@@ -43,6 +44,7 @@ class ExitCode(enum.IntEnum):
     FRAMES_STOPPED = 10
     LINK_LOST = 11
     TIMEOUT = 12
+    SAFETY = 13
     INTERRUPTED = 130
 
 

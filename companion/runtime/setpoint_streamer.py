@@ -103,6 +103,7 @@ class SetpointStreamer:
         intervals = self.intervals_s
         return {
             "setpoints_sent": self.sent,
+            "setpoints_refused": self.refused,
             "setpoint_interval_mean_s": float(np.mean(intervals)) if intervals else None,
             "setpoint_interval_std_s": float(np.std(intervals)) if intervals else None,
             "setpoint_interval_max_s": max(intervals) if intervals else None,

@@ -103,7 +103,6 @@ def test_a_position_jump_is_refused_and_a_plausible_one_is_not() -> None:
     reason = env.admit(0.010, tel(north=3.0))
     assert reason is not None and "jumped" in reason
     assert env.admit(0.010, tel(v=(30.0, 0.0, 0.0))) == "speed 30 m/s above 2 m/s"
-    assert env.refused == 2
 
 
 def test_setpoints_never_leave_the_fence() -> None:
@@ -115,13 +114,24 @@ def test_setpoints_never_leave_the_fence() -> None:
     assert decisions[-1].state is MissionState.SAFE_LANDING
 
 
-def test_the_fence_caps_the_height_and_keeps_off_the_floor() -> None:
+def test_the_fence_spans_the_floor_to_its_height_wherever_the_first_sample_was() -> None:
     env = SafetyEnvelope(SafetyParams(fence_height_m=2.0))
-    env.admit(0.0, tel(north=1.0, east=1.0, down=-0.2))
-    assert env.clamp(Setpoint(1.0, 1.0, -5.0, 0.0)) == Setpoint(1.0, 1.0, -2.2, 0.0)
-    assert env.clamp(Setpoint(1.0, 1.0, 0.5, 0.0)) == Setpoint(1.0, 1.0, -0.2, 0.0)
-    inside = Setpoint(1.5, 1.0, -1.0, 0.0)
-    assert env.clamp(inside) is inside
+    env.admit(0.0, tel(north=1.0, east=1.0, down=-0.6))  # mid-climb: the centre's height
+    assert env.clamp(Setpoint(1.0, 1.0, -5.0, 0.0)) == Setpoint(1.0, 1.0, -2.0, 0.0)
+    assert env.clamp(Setpoint(1.0, 1.0, 0.5, 0.0)) == Setpoint(1.0, 1.0, 0.0, 0.0)
+    inside, landing = Setpoint(1.5, 1.0, -1.0, 0.0), Setpoint(1.0, 1.0, 0.0, 0.0)
+    assert env.clamp(inside) is inside and env.clamp(landing) is landing
+    assert env.contains(inside) and env.contains(landing)
+
+
+@pytest.mark.parametrize("bad", [math.nan, math.inf])
+def test_a_setpoint_that_is_not_finite_is_never_inside(bad: float) -> None:
+    env = SafetyEnvelope(SafetyParams())
+    env.admit(0.0, tel())
+    for sp in (Setpoint(bad, 0.0, -1.0, 0.0), Setpoint(0.0, 0.0, -1.0, bad)):
+        assert not env.contains(sp)
+        with pytest.raises(ValueError, match="not finite"):
+            env.clamp(sp)
 
 
 def test_telemetry_refused_from_the_start_lands_at_once() -> None:

@@ -13,7 +13,7 @@ import pytest
 from companion.adapters.camera import CameraError, Frame
 from companion.adapters.vehicle_link import NoHeartbeat, NotReady, VehicleLink
 from companion.core.params import PilotParams
-from companion.core.types import MissionState
+from companion.core.types import MissionState, Setpoint
 from companion.runtime.context import FrameSourceLike
 from companion.runtime.mission import Mission
 from companion.runtime.outcome import ExitCode, Outcome
@@ -126,7 +126,9 @@ def test_land_refused_holds_with_setpoints_and_asks_again() -> None:
     assert out.code is ExitCode.OK, out.summary_line()
     lands = [t for t, n in link.calls if n == "land"]
     assert len(lands) == 2 and lands[1] - lands[0] >= 1.9
-    assert any(lands[0] < t < lands[1] for t, _ in link.setpoints), "no setpoints while refused"
+    held = [sp for t, sp in link.setpoints if lands[0] < t < lands[1]]
+    assert held, "no setpoints while refused"
+    assert set(held) == {Setpoint(0.0, 0.0, -1.1, 0.0)}  # the pilot's hold, inside its fence
 
 
 def test_vision_landing_off_the_marker_is_not_success() -> None:
@@ -134,6 +136,14 @@ def test_vision_landing_off_the_marker_is_not_success() -> None:
     out = fly(link, ScriptedPilot(end=MissionState.SAFE_LANDING, reason="line lost; landing"))
     assert out.code is ExitCode.LINE_LOST
     assert "landed off the marker" in out.message
+
+
+def test_a_safety_landing_exits_13_saying_why() -> None:
+    reason = "setpoint (12.00, 0.00, -1.10) m outside the fence; landing after the hold"
+    out = fly(link_with(), ScriptedPilot(end=MissionState.SAFE_LANDING, reason=reason,
+                                         safety_fault="setpoint outside the fence"))
+    assert out.code is ExitCode.SAFETY
+    assert out.message == f"{reason}; landed off the marker"
 
 
 @pytest.mark.parametrize(("error", "code"), [

@@ -195,15 +195,20 @@ class ScriptedPilot:
     """TAKEOFF until 1 m up with frames, FOLLOWING for ``follow_s``, then ``end`` (a landing)."""
 
     def __init__(self, follow_s: float = 3.0, end: MissionState = MissionState.LANDING,
-                 reason: str | None = None) -> None:
+                 reason: str | None = None, safety_fault: str | None = None) -> None:
         self.state = MissionState.TAKEOFF
         self.follow_s, self.end, self.reason = follow_s, end, reason
+        self.safety_fault = safety_fault
+        self.hold = Setpoint(0.0, 0.0, -1.1, 0.0)
         self._since = 0.0
         self._frames = 0
 
     def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> object:
         self._frames += 1
         return None
+
+    def hold_setpoint(self) -> Setpoint | None:
+        return self.hold
 
     def step(self, t_s: float, telemetry: Telemetry) -> Decision:
         if self.state is MissionState.TAKEOFF and telemetry.height_m >= 1.0 and self._frames:
