@@ -188,10 +188,7 @@ class MavsdkLink(VehicleLink):
         vehicle = self._vehicle
         while True:
             with self._lock:
-                missing = [what for what, ok in (
-                    ("no local position (LOCAL_POSITION_NED)", vehicle.position is not None),
-                    ("no attitude", vehicle.yaw_rad is not None),
-                    ("no home position", vehicle.home)) if not ok]
+                missing = vehicle.missing()
             if not missing:
                 return
             self.ensure_alive()

@@ -56,6 +56,7 @@ from companion.adapters.vehicle_link import (
     VehicleInfo,
     VehicleLink,
 )
+from companion.adapters.vehicle_state import NO_HOME
 from companion.clock import Clock, WallClock
 from companion.core.types import Setpoint
 
@@ -65,7 +66,6 @@ POSITION_YAW_MASK = 0x09F8  # docs/mavlink.md: position + yaw, what MAVSDK sends
 _PX4_OFFBOARD = 6  # PX4 main mode
 _PX4_SUB_LOITER, _PX4_SUB_LAND = 3, 6
 _AP_GUIDED, _AP_LOITER, _AP_LAND = 4, 5, 9
-_NO_HOME = "no HOME_POSITION (home not set)"
 
 
 class PymavlinkLink(VehicleLink):
@@ -173,11 +173,11 @@ class PymavlinkLink(VehicleLink):
         deadline, next_ask = start + timeout_s, start
         while True:
             with mavlink.cond:
-                missing = self._missing()
+                missing = mavlink.vehicle.missing()
             if not missing:
                 return
             now = time.monotonic()
-            if (missing == [_NO_HOME] and mavlink.kind is AutopilotKind.ARDUPILOT
+            if (missing == [NO_HOME] and mavlink.kind is AutopilotKind.ARDUPILOT
                     and now - start >= self.params.ardupilot_home_wait_s):
                 log.warning("ArduPilot sent no HOME_POSITION: flying without (it sets home "
                             "when it arms)")
@@ -197,17 +197,6 @@ class PymavlinkLink(VehicleLink):
                 next_ask = now + 1.0
             with mavlink.cond:
                 mavlink.cond.wait(timeout=0.1)
-
-    def _missing(self) -> list[str]:
-        vehicle = self._mavlink.vehicle
-        missing = []
-        if vehicle.position is None:
-            missing.append("no LOCAL_POSITION_NED (no local position estimate, or not streamed)")
-        if vehicle.yaw_rad is None:
-            missing.append("no ATTITUDE")
-        if not vehicle.home:
-            missing.append(_NO_HOME)
-        return missing
 
     def _kind_name(self) -> str:
         kind = self._mavlink.kind

@@ -13,6 +13,7 @@ from companion.core.types import Telemetry
 log = logging.getLogger(__name__)
 
 LANDED_ON_GROUND = 1  # MAV_LANDED_STATE_ON_GROUND; MAVSDK's LandedState.ON_GROUND too
+NO_HOME = "no HOME_POSITION (home not set)"
 
 
 @dataclass
@@ -58,6 +59,17 @@ class VehicleState:
         tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw, landed,
                         *self.roll_pitch_rad)
         return TelemetrySample(self.position_s, tel)
+
+    def missing(self) -> list[str]:
+        """What the vehicle has not sent yet that flying needs (empty: ready)."""
+        missing = []
+        if self.position is None:
+            missing.append("no LOCAL_POSITION_NED (no local position estimate, or not streamed)")
+        if self.yaw_rad is None:
+            missing.append("no ATTITUDE")
+        if not self.home:
+            missing.append(NO_HOME)
+        return missing
 
     def statustexts(self, since_s: float | None = None) -> list[str]:
         """The STATUSTEXTs (oldest first), those that arrived at or after ``since_s`` if given."""

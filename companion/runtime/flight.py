@@ -4,6 +4,7 @@ from __future__ import annotations
 
 import enum
 import logging
+from collections.abc import Callable
 
 from companion.adapters.vehicle_link import CommandRefused, LinkError, LinkLost, OffboardRejected
 from companion.core.types import Decision, MissionState, Telemetry
@@ -14,6 +15,14 @@ log = logging.getLogger(__name__)
 
 _STALL_S = 0.1  # a planner loop gap longer than this is a stall of this process (ours)
 
+
+
+def try_command(action: Callable[[], None]) -> None:
+    """Run a link command whose failure is only worth a warning."""
+    try:
+        action()
+    except LinkError as exc:
+        log.warning("%s", exc)
 
 class _Phase(enum.Enum):
     TAKING_OFF = 1
@@ -235,10 +244,7 @@ class Flight:
             if not self.link.armed:
                 return self._outcome(code, message)
             if now - self.landed_since >= self.runtime.disarm_after_landed_s:
-                try:
-                    self.link.disarm()
-                except LinkError as exc:
-                    log.warning("%s", exc)
+                try_command(self.link.disarm)
                 self.landed_since = now  # ask again after another interval
         else:
             self.landed_since = None

@@ -21,7 +21,7 @@ from companion.core.params import PilotParams
 from companion.core.pilot import CorePilot
 from companion.flightlog import FlightRecorder, RecorderLogHandler, RecordingPilot
 from companion.runtime.context import FlightContext, FrameSourceLike, MissionStatus
-from companion.runtime.flight import Flight
+from companion.runtime.flight import Flight, try_command
 from companion.runtime.outcome import ExitCode, Outcome
 from companion.runtime.params import RuntimeParams
 from companion.runtime.setpoint_streamer import SetpointStreamer
@@ -93,7 +93,7 @@ class Mission:
             log.exception("unexpected error")
             if self._flying:
                 self.streamer.stop()
-                self._try_command(self.link.land)
+                try_command(self.link.land)
             outcome = status.outcome(ExitCode.ERROR, f"unexpected error {exc!r}" + (
                 "; landing was commanded" if self._flying else ""))
         finally:
@@ -139,7 +139,7 @@ class Mission:
             takeoff_s = self._takeoff_s = self.clock.now()
             self.link.takeoff(runtime.takeoff_altitude_m)
         except CommandRefused as exc:
-            self._try_command(self.link.disarm)
+            try_command(self.link.disarm)
             return status.outcome(ExitCode.COMMAND_REFUSED, f"{exc}; the vehicle stayed on "
                                   "the ground")
         except LinkLost as exc:
@@ -153,10 +153,3 @@ class Mission:
         """Unix time in ns of flight time ``t_s`` (seconds since the take-off command)."""
         return round(((self._takeoff_s or 0.0) + t_s + self._wall_minus_clock_s) * 1e9)
 
-    @staticmethod
-    def _try_command(action: Callable[[], None]) -> None:
-        """Run a link command whose failure is only worth a warning."""
-        try:
-            action()
-        except LinkError as exc:
-            log.warning("%s", exc)
