@@ -31,9 +31,13 @@ from simbridge.cli.options import (
     add_track_arguments,
     add_video_arguments,
     chosen_track,
+    connection_arg,
+    finite_arg,
+    mavlink_id_arg,
     north_east_arg,
     open_video,
     parse_camera_size,
+    positive_arg,
     stop_on_signals,
 )
 from simbridge.follow.bridge import (
@@ -63,20 +67,20 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``simbridge camera`` (use ArgumentDefaultsHelpFormatter)."""
     t, r = TimingParams(), RequestParams()
     g = parser.add_argument_group("the vehicle's MAVLink link (read-only: nothing is commanded)")
-    g.add_argument("--follow", metavar="CONN", required=True,
+    g.add_argument("--follow", metavar="CONN", required=True, type=connection_arg,
                    help="pymavlink connection string of a spare port of the vehicle, e.g. "
                    "tcp:127.0.0.1:5762 (ArduPilot SITL SERIAL1), udpin:127.0.0.1:14550 (PX4 "
                    "SITL GCS link, no ground station on it), udpin:127.0.0.1:14030 (PX4 SITL "
                    "camera link)%(default).0s")
-    g.add_argument("--telemetry-rate", metavar="HZ", type=float, default=r.rate_hz,
+    g.add_argument("--telemetry-rate", metavar="HZ", type=positive_arg, default=r.rate_hz,
                    help="rate asked for LOCAL_POSITION_NED and ATTITUDE (SET_MESSAGE_INTERVAL; "
                    "REQUEST_DATA_STREAM too for ArduPilot)")
-    g.add_argument("--sysid", type=int, default=None,
+    g.add_argument("--sysid", type=mavlink_id_arg, default=None,
                    help="system id of the camera component (default: the vehicle's)"
                    "%(default).0s")
-    g.add_argument("--compid", type=int, default=100,
+    g.add_argument("--compid", type=mavlink_id_arg, default=100,
                    help="component id of the camera (100..105)")
-    g.add_argument("--connect-timeout", metavar="S", type=float, default=30.0,
+    g.add_argument("--connect-timeout", metavar="S", type=positive_arg, default=30.0,
                    help="give up when no autopilot HEARTBEAT arrives within this time")
     g.add_argument("--bind", metavar="HOST", default="127.0.0.1",
                    help="local address of the video server (and of a udpout link's socket)")
@@ -86,27 +90,27 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--offset", metavar="N,E", type=north_east_arg, default=None,
                    help="local NED north,east (m) of the track's origin (default: the "
                    "vehicle's position when the bridge starts)%(default).0s")
-    g.add_argument("--yaw", metavar="DEG", type=float, default=0.0,
+    g.add_argument("--yaw", metavar="DEG", type=finite_arg, default=0.0,
                    help="the track's north axis, degrees clockwise from local north")
-    g.add_argument("--floor-down", metavar="M", type=float, default=0.0,
+    g.add_argument("--floor-down", metavar="M", type=finite_arg, default=0.0,
                    help="local down coordinate of the floor (0: the local origin's height, "
                    "where PX4 and ArduPilot start their estimate on the ground)")
 
     g = parser.add_argument_group("camera and timing")
-    g.add_argument("--camera-rate", metavar="HZ", type=float, default=5.0,
+    g.add_argument("--camera-rate", metavar="HZ", type=positive_arg, default=5.0,
                    help="frames per second (the paper's T_IPS = 0.2 s)")
-    g.add_argument("--camera-latency", metavar="S", type=float, default=DEFAULT_LATENCY_S,
+    g.add_argument("--camera-latency", metavar="S", type=finite_arg, default=DEFAULT_LATENCY_S,
                    help="capture-to-delivery delay; each frame shows the pose at its capture "
                    "time (0: delivered at once, from the newest pose carried forward)")
     add_camera_size_argument(g)
-    g.add_argument("--fov", metavar="DEG", type=float, default=45.0,
+    g.add_argument("--fov", metavar="DEG", type=finite_arg, default=45.0,
                    help="vertical field of view (the competition world's 45 deg)")
     g.add_argument("--texture", choices=_TEXTURES, default="plain", help="floor texture")
     g.add_argument("--seed", type=int, default=0, help="seed of the floor texture and noise")
-    g.add_argument("--max-gap", metavar="S", type=float, default=t.max_gap_s,
+    g.add_argument("--max-gap", metavar="S", type=finite_arg, default=t.max_gap_s,
                    help="longest telemetry gap a frame may be interpolated across (also at "
                    "most one frame period); wider: telemetry too slow, frames withheld")
-    g.add_argument("--max-extrapolation", metavar="S", type=float,
+    g.add_argument("--max-extrapolation", metavar="S", type=finite_arg,
                    default=t.max_extrapolation_s,
                    help="how far past the newest sample a pose may be carried forward; "
                    "further: telemetry stale, frames withheld")

@@ -27,10 +27,18 @@ DEFAULT_VIDEO_PORT = 8090  # ours: clear of RTSP's 8554, QGC's UDP 5600 and the 
 ArgumentGroup = argparse.ArgumentParser | argparse._ArgumentGroup
 
 
+def finite_arg(text: str) -> float:
+    """An argparse type: a finite number."""
+    value = float(text)
+    if not math.isfinite(value):
+        raise argparse.ArgumentTypeError(f"must be a finite number, got {text}")
+    return value
+
+
 def positive_arg(text: str) -> float:
     """An argparse type: a finite number > 0."""
-    value = float(text)
-    if not (math.isfinite(value) and value > 0):
+    value = finite_arg(text)
+    if not value > 0:
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return value
 
@@ -52,7 +60,9 @@ def mavlink_id_arg(text: str) -> int:
 
 
 def connection_arg(text: str) -> str:
-    """An argparse type: a pymavlink connection string whose port, if it names one, is valid."""
+    """An argparse type: a pymavlink connection string whose port, if it names one, is valid
+    (the companion reads them fully in companion/adapters/connection.py; simbridge may not
+    import it, so this checks only what pymavlink would trip over)."""
     kind, sep, rest = text.partition(":")
     if sep and kind in ("udpin", "udpout", "udp", "tcp", "tcpin"):
         host, sep, port_text = rest.rpartition(":")

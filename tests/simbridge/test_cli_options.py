@@ -17,6 +17,13 @@ from simbridge.cli.main import main
     (["serve", "--sysid", "999"], "argument --sysid: 999 is not a MAVLink id (1..255)"),
     (["serve", "--duration", "nan"], "argument --duration: must be a finite number > 0, got nan"),
     (["fly", "--max-time", "inf"], "argument --max-time: must be a finite number > 0, got inf"),
+    (["camera", "--follow", "udpout:10.0.0.2:99999"], "port 99999 is not in 1..65535"),
+    (["camera", "--follow", "tcp:127.0.0.1:5762", "--connect-timeout", "nan"],
+     "argument --connect-timeout: must be a finite number, got nan"),
+    (["camera", "--follow", "tcp:127.0.0.1:5762", "--yaw", "inf"],
+     "argument --yaw: must be a finite number, got inf"),
+    (["camera", "--follow", "tcp:127.0.0.1:5762", "--sysid", "256"],
+     "argument --sysid: 256 is not a MAVLink id (1..255)"),
 ])
 def test_a_bad_option_is_a_usage_error(argv: list[str], message: str,
                                        capsys: pytest.CaptureFixture[str]) -> None:
