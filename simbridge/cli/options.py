@@ -37,8 +37,8 @@ def finite_arg(text: str) -> float:
 
 def positive_arg(text: str) -> float:
     """An argparse type: a finite number > 0."""
-    value = finite_arg(text)
-    if not value > 0:
+    value = float(text)
+    if not (math.isfinite(value) and value > 0):
         raise argparse.ArgumentTypeError(f"must be a finite number > 0, got {text}")
     return value
 

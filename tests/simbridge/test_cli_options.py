@@ -19,7 +19,7 @@ from simbridge.cli.main import main
     (["fly", "--max-time", "inf"], "argument --max-time: must be a finite number > 0, got inf"),
     (["camera", "--follow", "udpout:10.0.0.2:99999"], "port 99999 is not in 1..65535"),
     (["camera", "--follow", "tcp:127.0.0.1:5762", "--connect-timeout", "nan"],
-     "argument --connect-timeout: must be a finite number, got nan"),
+     "argument --connect-timeout: must be a finite number > 0, got nan"),
     (["camera", "--follow", "tcp:127.0.0.1:5762", "--yaw", "inf"],
      "argument --yaw: must be a finite number, got inf"),
     (["camera", "--follow", "tcp:127.0.0.1:5762", "--sysid", "256"],
