@@ -77,10 +77,6 @@ class Pilot:
     def state(self) -> MissionState:
         return self.mission.state
 
-    @property
-    def latest_ips(self) -> IpsResult | None:
-        return self._latest
-
     def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult:
         """Run the IPS on a frame captured at ``t_s``; the next :meth:`step` acts on it.
 

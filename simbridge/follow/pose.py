@@ -177,11 +177,6 @@ class SampleStream(Generic[S]):
         n = sum(1 for t in self._arrivals if t_local_s - window_s < t <= t_local_s)
         return n / window_s
 
-    def age_s(self, t_local_s: float) -> float | None:
-        """How far ``t_local_s`` (mapped to the vehicle clock) is past the newest sample."""
-        tv, newest = self.to_vehicle_time(t_local_s), self.newest
-        return None if tv is None or newest is None else tv - newest.t_s
-
     def around(self, t_local_s: float, max_gap_s: float, max_extrapolation_s: float
                ) -> tuple[S, S, float]:
         """The samples for a frame at ``t_local_s``, whose vehicle time is ``tv``: ``(a, b, tv)``

@@ -194,14 +194,6 @@ class MjpegServer:
         """``http://HOST:PORT/stream.mjpg``; cv2.VideoCapture opens it."""
         return f"http://{self.host}:{self.port}{STREAM_PATH}"
 
-    @property
-    def frame_url(self) -> str:
-        return f"http://{self.host}:{self.port}{FRAME_PATH}"
-
-    @property
-    def frames_published(self) -> int:
-        return self._seq
-
     def start(self) -> None:
         """Serve in a daemon thread."""
         if self._thread is not None:
