@@ -18,7 +18,7 @@ from simbridge.harness.log_metrics import flight_metrics, flight_track
 from simbridge.world.track import TrackError
 
 from .report import Failure, report
-from .track_options import add_track_arguments
+from .track_options import add_placed_track_arguments
 
 PROG = "redline-flight-metrics"
 
@@ -51,7 +51,7 @@ def main(argv: list[str] | None = None) -> int:
     ap = argparse.ArgumentParser(prog=PROG, description=(__doc__ or "").split("\n\n")[0],
                                  epilog="exit codes: 0 printed, 2 bad log or track")
     ap.add_argument("log", help="flight log folder or .mcap file")
-    add_track_arguments(ap)
+    add_placed_track_arguments(ap)
     ap.add_argument("--json", action="store_true", help="print one JSON object")
     args = ap.parse_args(argv)
     return report(PROG, lambda: _metrics_text(args), Failure((FlightLogError, TrackError), 2))

@@ -23,7 +23,7 @@ from simbridge.harness.log_metrics import flight_track
 from simbridge.world.track import Track, TrackError
 
 from .report import Failure, report
-from .track_options import add_track_arguments
+from .track_options import add_placed_track_arguments
 
 if TYPE_CHECKING:
     from matplotlib.axes import Axes
@@ -130,7 +130,7 @@ def main(argv: list[str] | None = None) -> int:
                                  epilog="exit codes: 0 written, 2 bad log or track, "
                                         "3 matplotlib missing")
     ap.add_argument("log", help="flight log folder or .mcap file")
-    add_track_arguments(ap)
+    add_placed_track_arguments(ap)
     ap.add_argument("--out", type=Path, help="PNG to write (default: flight.png beside the log)")
     args = ap.parse_args(argv)
     return report(PROG, lambda: _plot(args), Failure((FlightLogError, TrackError), 2),

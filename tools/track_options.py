@@ -7,7 +7,7 @@ import argparse
 from simbridge.cli.options import north_east_arg
 
 
-def add_track_arguments(ap: argparse.ArgumentParser) -> None:
+def add_placed_track_arguments(ap: argparse.ArgumentParser) -> None:
     """--track, and where ``simbridge camera`` put it in the vehicle's frame (--offset, --yaw)."""
     ap.add_argument("--track", help="track for path/landing errors (built-in name or CSV); "
                                     "default: the one in the log, if any")

@@ -12,95 +12,16 @@ from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotRules
 from simbridge.mavlink.ardupilot import ardupilot_persona
-from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.persona import Persona
-from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
-from simbridge.sensors.camera import CameraParams
 from tests.support.mavlink_loopback import LoopbackLink
-
-CLIENT = (255, 190)  # a GCS-like client: sysid 255, compid 190
-AUTO_LOITER, AUTO_TAKEOFF, OFFBOARD, AUTO_LAND = 50593792, 33816576, 393216, 100925440
-URL = "http://127.0.0.1:8090/stream.mjpg"
-
-
-class Sim:
-    """Autopilot + persona + server + camera component, stepped on simulated time."""
-
-    def __init__(self, persona: str = "px4", **persona_kwargs: float) -> None:
-        rules = AutopilotRules.px4() if persona == "px4" else AutopilotRules.ardupilot()
-        self.ap = Autopilot(rules, "px4")
-        self.persona: Persona = (
-            px4_persona(self.ap)
-            if persona == "px4"
-            else ardupilot_persona(self.ap, **persona_kwargs)
-        )
-        self.link = LoopbackLink(peer=CLIENT)
-        self.camera = CameraComponent(CameraParams(), URL)
-        self.server = MavlinkServer(self.persona, [self.link], self.camera)
-        self.k = 0
-
-    @property
-    def t(self) -> float:
-        return self.k * self.ap.dt_s
-
-    def run(self, seconds: float, each_step: object = None) -> None:
-        for _ in range(round(seconds / self.ap.dt_s)):
-            if callable(each_step):
-                each_step()
-            self.server.receive(self.t)
-            self.k += 1
-            self.ap.step(self.t)
-            self.server.emit(self.t)
-
-    def send(self, msg: mav.MAVLink_message, src: tuple[int, int] = CLIENT) -> None:
-        self.link.inject(msg, src)
-        self.server.receive(self.t)
-        self.server.emit(self.t)
-
-    def command(self, cmd: int, *params: float, compid: int = 1) -> int:
-        """COMMAND_LONG to the vehicle; returns the ACK's result (asserting it came back)."""
-        p = (list(params) + [0.0] * 7)[:7]
-        self.link.sent = []
-        self.send(mav.MAVLink_command_long_message(1, compid, cmd, 0, *p))
-        acks = [m for m in self.link.sent if m.get_type() == "COMMAND_ACK"]
-        assert len(acks) == 1 and acks[0].command == cmd, f"no single ACK for {cmd}: {acks}"
-        ack = acks[0]
-        assert (ack.target_system, ack.target_component) == CLIENT, "ACK not sent to the sender"
-        assert ack.get_srcComponent() == compid, "ACK from the wrong component"
-        return int(ack.result)
-
-    def heartbeat(self) -> mav.MAVLink_message:
-        self.link.sent = []
-        self.run(1.0)
-        beats = [m for m in self.link.sent if m.get_type() == "HEARTBEAT"
-                 and m.get_srcComponent() == 1]
-        return beats[-1]
-
-    def texts(self) -> list[str]:
-        """STATUSTEXT sent, long ones joined from their chunks (same id, by chunk_seq)."""
-        out: list[str] = []
-        chunks: dict[int, list[str]] = {}
-        for m in self.link.sent:
-            if m.get_type() != "STATUSTEXT":
-                continue
-            if m.id == 0:
-                out.append(m.text)
-            else:
-                chunks.setdefault(m.id, []).append(m.text)
-        return out + ["".join(parts) for parts in chunks.values()]
-
-    def stream_setpoints(self, seconds: float, ned: tuple[float, float, float]) -> None:
-        every = round(0.05 / self.ap.dt_s)  # 20 Hz, as MAVSDK streams
-        count = [0]
-
-        def sp() -> None:
-            if count[0] % every == 0:
-                self.link.inject(mav.MAVLink_set_position_target_local_ned_message(
-                    0, 1, 1, mav.MAV_FRAME_LOCAL_NED, 0x09F8, *ned, 0, 0, 0, 0, 0, 0, 0.0, 0.0))
-            count[0] += 1
-
-        self.run(seconds, sp)
+from tests.support.persona_sim import (
+    AUTO_LAND,
+    AUTO_LOITER,
+    AUTO_TAKEOFF,
+    OFFBOARD,
+    URL,
+    Sim,
+)
 
 
 # ------------------------------------------------------------------ PX4 persona
@@ -398,19 +319,3 @@ def test_messages_are_forwarded_between_links_as_ardupilot_routes() -> None:
     companion_link.inject(arm, src=companion_src)
     server.receive(0.2)
     assert camera_link.take("COMMAND_LONG") == []
-
-
-@pytest.mark.parametrize("persona", ["px4", "ardupilot"])
-@pytest.mark.parametrize("bad", [math.nan, math.inf, -1e30])
-def test_commands_with_unusable_parameters_fail_without_a_traceback(
-        persona: str, bad: float, caplog: pytest.LogCaptureFixture) -> None:
-    sim = Sim(persona)
-    commands = (mav.MAV_CMD_DO_SET_MODE, mav.MAV_CMD_SET_MESSAGE_INTERVAL,
-                mav.MAV_CMD_GET_MESSAGE_INTERVAL, mav.MAV_CMD_REQUEST_MESSAGE)
-    results = [sim.command(cmd, *[bad] * 7) for cmd in commands]  # each answered, once
-    if not math.isfinite(bad):  # no integer to read from them
-        assert results == [mav.MAV_RESULT_FAILED] * len(commands)
-        assert sim.persona.bad_commands == len(commands)
-    assert not [r for r in caplog.records if r.exc_info], "a traceback was logged"
-    assert sim.command(mav.MAV_CMD_DO_SET_MODE, 1, 4 if persona == "ardupilot" else 6) in (
-        mav.MAV_RESULT_ACCEPTED, mav.MAV_RESULT_TEMPORARILY_REJECTED)  # still serving
