@@ -6,15 +6,11 @@ decisions into the simulator's commands. The companion never imports simbridge.
 
 from __future__ import annotations
 
-from collections.abc import Callable
-
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.core.ips import IpsResult
-from companion.core.params import PilotParams
-from companion.core.pilot import CorePilot, Pilot
-from companion.core.types import Decision, MissionState, Telemetry
+from companion.core.pilot import CorePilot
+from companion.core.types import MissionState, Telemetry
 from simbridge.autopilot.modes import LandedState
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.lockstep.runner import PilotOutput
@@ -33,33 +29,17 @@ def companion_telemetry(tel: VehicleTelemetry) -> Telemetry:
 
 
 class CompanionPilot:
-    """Wraps :class:`companion.core.pilot.Pilot`; optional hooks see every frame and decision.
+    """The companion core (:class:`companion.core.pilot.Pilot`, or a wrapper of it such as the
+    flight recorder's) flying the simulator."""
 
-    ``core`` replaces the Pilot built from ``params`` (it must have been built from them).
-    """
-
-    def __init__(
-        self,
-        params: PilotParams,
-        width_px: int,
-        height_px: int,
-        on_decision: Callable[[Decision], None] | None = None,
-        on_ips: Callable[[float, NDArray[np.uint8], IpsResult], None] | None = None,
-        core: CorePilot | None = None,
-    ) -> None:
-        self.core: CorePilot = core if core is not None else Pilot(params, width_px, height_px)
-        self._on_decision = on_decision
-        self._on_ips = on_ips
+    def __init__(self, core: CorePilot) -> None:
+        self.core = core
 
     def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> None:
-        result = self.core.on_frame(t_s, frame_rgb)
-        if self._on_ips:
-            self._on_ips(t_s, frame_rgb, result)
+        self.core.on_frame(t_s, frame_rgb)
 
     def step(self, t_s: float, telemetry: VehicleTelemetry) -> PilotOutput:
         d = self.core.step(t_s, companion_telemetry(telemetry))
-        if self._on_decision:
-            self._on_decision(d)
         sp = d.setpoint
         off_marker = d.state is MissionState.SAFE_LANDING or (
             d.state is MissionState.LANDED and d.reason is not None

@@ -49,7 +49,8 @@ def fly_preset(track: Track, sim: LockstepParams, preset: str, alpha: float | No
     recorded into the new MCAP file ``log_file`` if given, with ``argv`` as the command line."""
     params = preset_params(preset, alpha)
     if log_file is None:
-        return fly(track, CompanionPilot(params, sim.camera.width_px, sim.camera.height_px), sim)
+        return fly(track, CompanionPilot(Pilot(params, sim.camera.width_px, sim.camera.height_px)),
+                   sim)
     return fly_recorded(track, params, sim, log_file, preset=preset, argv=argv)
 
 
@@ -74,7 +75,7 @@ def fly_recorded(track: Track, params: PilotParams, sim: LockstepParams, log_fil
                           time_ns=lambda t_s: round(t_s * 1e9), preset=preset)
     outcome: dict[str, object] = {"error": "the simulation raised"}
     try:
-        rec = fly(track, CompanionPilot(params, w, h, core=core), sim)
+        rec = fly(track, CompanionPilot(core), sim)
         outcome = compute_metrics(rec).as_dict() | {"track": track.name}
     finally:
         recorder.close(outcome)

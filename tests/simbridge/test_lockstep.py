@@ -9,6 +9,7 @@ import sys
 import pytest
 
 from companion.core.params import DEFAULT_PRESET, preset_params
+from companion.core.pilot import Pilot
 from simbridge.autopilot.rules import AutopilotError
 from simbridge.harness.companion_pilot import CompanionPilot
 from simbridge.lockstep.metrics import Metrics, compute_metrics
@@ -21,7 +22,7 @@ def mission(track: Track, name: str = "paper", alpha: float | None = None,
             sim: LockstepParams | None = None) -> Metrics:
     sim = sim or LockstepParams()
     params = preset_params(name, alpha)
-    pilot = CompanionPilot(params, sim.camera.width_px, sim.camera.height_px)
+    pilot = CompanionPilot(Pilot(params, sim.camera.width_px, sim.camera.height_px))
     return compute_metrics(fly(track, pilot, sim))
 
 
