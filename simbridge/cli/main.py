@@ -1,6 +1,7 @@
 """The ``simbridge`` command: ``serve`` (the default) runs a MAVLink vehicle in real time,
 ``fly`` flies one lockstep mission with the companion as the pilot, ``camera --follow`` renders
-the downward camera for another MAVLink vehicle (a real flight stack's SITL)."""
+the downward camera for another MAVLink vehicle (a real flight stack's SITL), ``proxy`` puts a
+lossy, late link between two MAVLink endpoints."""
 
 from __future__ import annotations
 
@@ -9,9 +10,9 @@ import logging
 import sys
 
 from simbridge import __version__
-from simbridge.cli import camera, fly, serve
+from simbridge.cli import camera, fly, proxy, serve
 
-COMMANDS = ("serve", "fly", "camera")
+COMMANDS = ("serve", "fly", "camera", "proxy")
 _TOP_LEVEL_FLAGS = ("-v", "--verbose")  # options before the command that take no value
 _NOT_SERVE = (*COMMANDS, "-h", "--help", "--version")
 
@@ -41,6 +42,11 @@ def build_parser() -> argparse.ArgumentParser:
                        description=(camera.__doc__ or "").split("\n\n")[1],
                        parents=[common], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
     camera.add_camera_arguments(p)
+    p = sub.add_parser("proxy", help="relay MAVLink between two endpoints through a lossy, "
+                       "late, duplicating, corrupting link (fault injection)",
+                       description=(proxy.__doc__ or "").split("\n\n")[1],
+                       parents=[common], formatter_class=argparse.ArgumentDefaultsHelpFormatter)
+    proxy.add_proxy_arguments(p)
     return parser
 
 
@@ -61,4 +67,6 @@ def main(argv: list[str] | None = None) -> int:
         return fly.run_fly(args)
     if args.command == "camera":
         return camera.run_camera(args)
+    if args.command == "proxy":
+        return proxy.run_proxy(args)
     return serve.run_serve(args)

@@ -1,0 +1,165 @@
+"""``simbridge proxy`` between real processes: what it relays and reports, and the mission through
+a bad radio (30 % loss, 40 +- 30 ms delay, both ways) against the PX4 persona over UDP and the
+ArduPilot persona over TCP."""
+
+from __future__ import annotations
+
+import socket
+import subprocess
+from pathlib import Path
+
+import pytest
+from pymavlink.dialects.v20 import all as mavlink2
+
+from simbridge.world.track import resolve_track
+from tests.support.flights import MARKER_RADIUS_M, Processes, Run, Sim, assert_landed_on_marker
+from tests.support.ports import free_port
+from tests.support.processes import PYTHON, tail, wait_for_line
+
+BAD_RADIO = ("--loss", "30", "--delay", "40", "--jitter", "30", "--seed", "1")
+# Not met yet, measured (seeds 1..6, short track): PX4 lands 5 of 6, ArduPilot 3 of 6; the
+# default track fails on both with seed 1. The companion drops the link after 3 s without a
+# HEARTBEAT (sent at 1 Hz: two lost in a row plus jitter do it), gives up on a command whose
+# COMMAND_ACK was lost four times, and takes a resent NAV_TAKEOFF's "already flying" DENIED as
+# a refusal (leaving the vehicle hovering). The assertions stand; drop the mark once they hold.
+NOT_YET = pytest.mark.xfail(strict=False, reason="the companion does not yet survive 30 % loss: "
+                            "3 s heartbeat timeout at 1 Hz, lost COMMAND_ACKs, resent take-off")
+
+
+def start_proxy(procs: Processes, a: str, b: str, *faults: str) -> tuple[
+        subprocess.Popen[bytes], Path]:
+    """``simbridge proxy --between A B FAULTS``, up once it logs its ends."""
+    log = procs.tmp / "proxy.log"
+    proc = procs.children.start([PYTHON, "-m", "simbridge", "proxy", "--between", a, b,
+                                 *faults], log)
+    wait_for_line(log, "simbridge proxy ", proc, timeout_s=15)
+    return proc, log
+
+
+def stopped_log(proc: subprocess.Popen[bytes], log: Path) -> str:
+    """SIGTERM the proxy; its log once it exited 0."""
+    proc.terminate()
+    assert proc.wait(timeout=5) == 0, tail(log)
+    return log.read_text()
+
+
+def _heartbeats(n: int) -> list[bytes]:
+    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    return [mav.heartbeat_encode(2, 12, 0, i, 4).pack(mav) for i in range(n)]
+
+
+def _signed_and_unknown() -> list[bytes]:
+    """A signed HEARTBEAT and a frame of a message id no dialect knows (CRC-valid framing)."""
+    mav = mavlink2.MAVLink(None, srcSystem=1, srcComponent=1)
+    mav.signing.secret_key = bytes(range(32))
+    mav.signing.sign_outgoing = True
+    signed = mav.heartbeat_encode(2, 12, 0, 0, 4).pack(mav)
+    unknown = bytes([0xFD, 3, 0, 0, 7, 1, 1, 0x39, 0x30, 0x00, 1, 2, 3, 0xAB, 0xCD])
+    return [signed, unknown]
+
+
+def _udp(port: int = 0) -> socket.socket:
+    s = socket.socket(socket.AF_INET, socket.SOCK_DGRAM)
+    s.bind(("127.0.0.1", port))
+    s.settimeout(2)
+    return s
+
+
+@pytest.mark.realtime
+def test_udp_both_ways_byte_for_byte_and_counted_on_sigterm(procs: Processes) -> None:
+    inbound, outbound = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_DGRAM)
+    with _udp() as vehicle, _udp(outbound) as companion:
+        proc, log = start_proxy(procs, f"udpin:127.0.0.1:{inbound}",
+                                f"udpout:127.0.0.1:{outbound}")
+        packets = _heartbeats(18) + _signed_and_unknown()  # all passed on as they came
+        for p in packets:
+            vehicle.sendto(p, ("127.0.0.1", inbound))
+        got = [companion.recvfrom(1024) for _ in packets]
+        assert [d for d, _ in got] == packets
+        for p in packets[:5]:  # the answers go to whoever sent to the udpin end
+            companion.sendto(p, got[0][1])
+        assert [vehicle.recv(1024) for _ in range(5)] == packets[:5]
+    text = stopped_log(proc, log)
+    assert "SIGTERM: stopping" in text
+    assert (f"udpin:127.0.0.1:{inbound} -> udpout:127.0.0.1:{outbound}: 20 received, "
+            "20 delivered, 0 lost") in text
+    assert "-> udpin" in text and ": 5 received, 5 delivered" in text
+
+
+@pytest.mark.realtime
+def test_tcp_stream_is_relayed_whole_and_the_losses_are_whole_packets(
+        procs: Processes) -> None:
+    upstream = socket.create_server(("127.0.0.1", 0))
+    up_port, down_port = upstream.getsockname()[1], free_port()
+    proc, log = start_proxy(procs, f"tcp:127.0.0.1:{up_port}", f"tcpin:127.0.0.1:{down_port}",
+                            "--loss", "30", "--seed", "3")
+    packets = _heartbeats(300)
+    with upstream, socket.create_connection(("127.0.0.1", down_port), timeout=5) as client:
+        upstream.settimeout(5)
+        vehicle, _ = upstream.accept()
+        with vehicle:
+            stream = b"".join(packets)
+            for i in range(0, len(stream), 7):  # chunks that cut packets apart
+                vehicle.sendall(stream[i:i + 7])
+            mav = mavlink2.MAVLink(None)
+            received: list[mavlink2.MAVLink_message] = []
+            client.settimeout(1)
+            try:
+                while len(received) < len(packets):
+                    received += mav.parse_buffer(client.recv(4096)) or []
+            except TimeoutError:
+                pass
+    assert all(m.get_type() == "HEARTBEAT" for m in received)  # no packet cut, none broken
+    assert 0.6 * len(packets) < len(received) < 0.8 * len(packets)
+    text = stopped_log(proc, log)
+    assert f"300 received, {len(received)} delivered" in text
+
+
+def _assert_landed_on_the_default_marker(run: Run, sim: Sim) -> None:
+    logs = f"\ncompanion:\n{run.log()}\nsimbridge:\n{sim.log()}"
+    assert run.returncode == 0, f"exit {run.returncode}: {run.stdout}{logs}"
+    assert "companion: OK (exit 0): landed on the marker" in run.stdout
+    n, e = run.summary["touchdown_ne_m"]
+    mn, me = resolve_track("mathworks_default").marker.centre
+    miss = ((n - mn) ** 2 + (e - me) ** 2) ** 0.5
+    assert miss < MARKER_RADIUS_M, f"touched down {miss:.3f} m from the marker centre{logs}"
+
+
+@pytest.mark.realtime
+@NOT_YET
+@pytest.mark.parametrize("track", ["short", "mathworks_default"])
+def test_px4_mission_lands_on_the_marker_through_a_bad_radio(procs: Processes,
+                                                             track: str) -> None:
+    sim = procs.start_sim(procs.track() if track == "short" else Path(track), "px4")
+    companion_port = free_port(socket.SOCK_DGRAM)
+    proc, log = start_proxy(procs, f"udpin:127.0.0.1:{sim.mavlink_port}",
+                            f"udpout:127.0.0.1:{companion_port}", *BAD_RADIO)
+    run = procs.run_companion("--connect", f"udpin:127.0.0.1:{companion_port}",
+                              "--max-time", "200", timeout_s=240)
+    text = stopped_log(proc, log)
+    print(run.stdout, text.splitlines()[-2:], sep="\n")  # the figures, with pytest -s
+    if track == "short":
+        assert_landed_on_marker(run, sim)
+    else:
+        _assert_landed_on_the_default_marker(run, sim)
+    assert " lost" in text and " 0 lost" not in text  # the faults were on
+
+
+@pytest.mark.realtime
+@NOT_YET
+@pytest.mark.parametrize("track", ["short", "mathworks_default"])
+def test_ardupilot_mission_lands_on_the_marker_through_a_bad_radio(procs: Processes,
+                                                                   track: str) -> None:
+    sim = procs.start_sim(procs.track() if track == "short" else Path(track), "ardupilot")
+    companion_port = free_port()
+    proc, log = start_proxy(procs, sim.connect, f"tcpin:127.0.0.1:{companion_port}",
+                            *BAD_RADIO)
+    run = procs.run_companion("--connect", f"tcp:127.0.0.1:{companion_port}",
+                              "--camera", sim.video_url, "--max-time", "200", timeout_s=240)
+    text = stopped_log(proc, log)
+    print(run.stdout, text.splitlines()[-2:], sep="\n")
+    if track == "short":
+        assert_landed_on_marker(run, sim)
+    else:
+        _assert_landed_on_the_default_marker(run, sim)
+    assert " lost" in text and " 0 lost" not in text
