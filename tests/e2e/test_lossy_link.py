@@ -128,38 +128,26 @@ def _assert_landed_on_the_default_marker(run: Run, sim: Sim) -> None:
 @pytest.mark.realtime
 @NOT_YET
 @pytest.mark.parametrize("track", ["short", "mathworks_default"])
-def test_px4_mission_lands_on_the_marker_through_a_bad_radio(procs: Processes,
+@pytest.mark.parametrize("persona", ["px4", "ardupilot"])
+def test_the_mission_lands_on_the_marker_through_a_bad_radio(procs: Processes, persona: str,
                                                              track: str) -> None:
-    sim = procs.start_sim(procs.track() if track == "short" else Path(track), "px4")
-    companion_port = free_port(socket.SOCK_DGRAM)
-    proc, log = start_proxy(procs, f"udpin:127.0.0.1:{sim.mavlink_port}",
-                            f"udpout:127.0.0.1:{companion_port}", *BAD_RADIO)
-    run = procs.run_companion("--connect", f"udpin:127.0.0.1:{companion_port}",
-                              "--max-time", "200", timeout_s=240)
+    """PX4: serve -> udpin (proxy) udpout -> the companion's udpin. ArduPilot: serve's tcpin
+    <- tcp (proxy) tcpin <- the companion's tcp."""
+    sim = procs.start_sim(procs.track() if track == "short" else Path(track), persona)
+    if persona == "px4":
+        port = free_port(socket.SOCK_DGRAM)
+        ends, connect = (f"udpin:127.0.0.1:{sim.mavlink_port}", f"udpout:127.0.0.1:{port}"), [
+            f"udpin:127.0.0.1:{port}"]
+    else:
+        port = free_port()
+        ends, connect = (sim.connect, f"tcpin:127.0.0.1:{port}"), [
+            f"tcp:127.0.0.1:{port}", "--camera", sim.video_url]
+    proc, log = start_proxy(procs, *ends, *BAD_RADIO)
+    run = procs.run_companion("--connect", *connect, "--max-time", "200", timeout_s=240)
     text = stopped_log(proc, log)
-    print(run.stdout, text.splitlines()[-2:], sep="\n")  # the figures, with pytest -s
+    print(run.stdout, *text.splitlines()[-2:], sep="\n")  # the figures, with pytest -s
     if track == "short":
         assert_landed_on_marker(run, sim)
     else:
         _assert_landed_on_the_default_marker(run, sim)
     assert " lost" in text and " 0 lost" not in text  # the faults were on
-
-
-@pytest.mark.realtime
-@NOT_YET
-@pytest.mark.parametrize("track", ["short", "mathworks_default"])
-def test_ardupilot_mission_lands_on_the_marker_through_a_bad_radio(procs: Processes,
-                                                                   track: str) -> None:
-    sim = procs.start_sim(procs.track() if track == "short" else Path(track), "ardupilot")
-    companion_port = free_port()
-    proc, log = start_proxy(procs, sim.connect, f"tcpin:127.0.0.1:{companion_port}",
-                            *BAD_RADIO)
-    run = procs.run_companion("--connect", f"tcp:127.0.0.1:{companion_port}",
-                              "--camera", sim.video_url, "--max-time", "200", timeout_s=240)
-    text = stopped_log(proc, log)
-    print(run.stdout, text.splitlines()[-2:], sep="\n")
-    if track == "short":
-        assert_landed_on_marker(run, sim)
-    else:
-        _assert_landed_on_the_default_marker(run, sim)
-    assert " lost" in text and " 0 lost" not in text
