@@ -52,43 +52,51 @@ class SafetyEnvelope:
 
     def contains(self, setpoint: Setpoint) -> bool:
         """Whether ``setpoint`` is finite and inside the fence."""
-        return setpoint.is_finite() and self.clamp(setpoint) is setpoint
+        origin = self.origin_ned_m
+        if origin is None:
+            raise ValueError("no telemetry admitted yet: the fence has no centre")
+        p = self.params
+        dn, de = setpoint.north_m - origin[0], setpoint.east_m - origin[1]
+        # NaN fails every comparison below; an infinity fails the radius or the height
+        return (dn * dn + de * de <= p.fence_radius_m ** 2
+                and -p.fence_height_m <= setpoint.down_m <= 0.0
+                and math.isfinite(setpoint.yaw_rad))
 
     def clamp(self, setpoint: Setpoint) -> Setpoint:
         """``setpoint`` (finite) moved to the nearest point inside the fence; itself if inside."""
-        if self.origin_ned_m is None:
-            raise ValueError("no telemetry admitted yet: the fence has no centre")
+        if self.contains(setpoint):
+            return setpoint
         if not setpoint.is_finite():
             raise ValueError(f"{setpoint} is not finite: no point of the fence is nearest")
         p = self.params
-        north0, east0, _ = self.origin_ned_m
-        dn, de = setpoint.north_m - north0, setpoint.east_m - east0
+        north0, east0, _ = self.origin_ned_m or (0.0, 0.0, 0.0)  # set: contains() checked it
+        north, east = setpoint.north_m, setpoint.east_m
+        dn, de = north - north0, east - east0
         distance = math.hypot(dn, de)
-        outside = distance > p.fence_radius_m
-        if outside:
+        if distance > p.fence_radius_m:
             scale = p.fence_radius_m / distance
             north, east = north0 + dn * scale, east0 + de * scale
-        else:
-            north, east = setpoint.north_m, setpoint.east_m
         down = min(max(setpoint.down_m, -p.fence_height_m), 0.0)
-        if not outside and down == setpoint.down_m:
-            return setpoint
         return Setpoint(north, east, down, setpoint.yaw_rad)
 
     def _refusal(self, t_s: float, tel: Telemetry) -> str | None:
         p = self.params
-        if not tel.is_finite():
-            return "telemetry not finite"
         north, east, down = tel.position_ned_m
+        vn, ve, vd = tel.velocity_ned_m_s
+        # one sum is finite exactly when every term is, short of an overflow: beyond any flight
+        if not math.isfinite(north + east + down + vn + ve + vd + tel.yaw_rad + tel.roll_rad
+                             + tel.pitch_rad) and not tel.is_finite():
+            return "telemetry not finite"
         if max(abs(north), abs(east), abs(down)) > p.max_position_m:
             return f"position ({north:.3g}, {east:.3g}, {down:.3g}) m beyond any flight"
-        speed = math.sqrt(sum(v * v for v in tel.velocity_ned_m_s))
-        if speed > p.max_speed_m_s:
-            return f"speed {speed:.3g} m/s above {p.max_speed_m_s:g} m/s"
+        speed_sq = vn * vn + ve * ve + vd * vd
+        if not speed_sq <= p.max_speed_m_s ** 2:
+            return f"speed {math.sqrt(speed_sq):.3g} m/s above {p.max_speed_m_s:g} m/s"
         last = self._last
         if last is not None:
-            step = math.dist((north, east, down), (last.north_m, last.east_m, last.down_m))
+            dn, de, dd = north - last.north_m, east - last.east_m, down - last.down_m
             reach = p.max_speed_m_s * max(0.0, t_s - last.t_s) + p.jump_margin_m
-            if step > reach:
-                return f"position jumped {step:.3g} m in {t_s - last.t_s:.3g} s"
+            if dn * dn + de * de + dd * dd > reach * reach:
+                return (f"position jumped {math.sqrt(dn * dn + de * de + dd * dd):.3g} m in "
+                        f"{t_s - last.t_s:.3g} s")
         return None

@@ -125,11 +125,11 @@ class Pilot:
                      f"{planned.down_m:.2f}) m outside the fence" if planned.is_finite()
                      else f"planned setpoint {planned} not finite")
             state = self._update(t_s, telemetry, None, fault)
-            planned = self._plan(t_s, state, telemetry)  # from the hold anchor: finite
+            planned = self.envelope.clamp(self._plan(t_s, state, telemetry))  # the hold: finite
         return Decision(
             t_s=t_s,
             state=state,
-            setpoint=self.envelope.clamp(planned),
+            setpoint=planned,
             land=state in (MissionState.LANDING, MissionState.SAFE_LANDING, MissionState.LANDED),
             reason=self.mission.reason,
         )
