@@ -16,6 +16,7 @@ import dataclasses
 import json
 import logging
 import math
+import os
 import signal
 import sys
 from pathlib import Path
@@ -24,6 +25,7 @@ from typing import TYPE_CHECKING
 
 from companion import __version__
 from companion.adapters.connection import ConnectionStringError, openable_connection
+from companion.adapters.signing import KEY_ENV, SigningKeyError, read_signing_key
 from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, preset_params
 
 if TYPE_CHECKING:
@@ -65,6 +67,14 @@ def _connection(text: str) -> str:
     return text
 
 
+def _signing_key(text: str) -> bytes:
+    """An argparse type: the MAVLink 2 signing key of a key file (or of $REDLINE_SIGNING_KEY)."""
+    try:
+        return read_signing_key(text)
+    except SigningKeyError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--connect", type=_connection, default=DEFAULT_CONNECT, metavar="CONN",
                    help="MAVLink connection string of the autopilot (pymavlink forms; see below)")
@@ -91,6 +101,15 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="land and give up after this long in the air")
     p.add_argument("--connect-timeout", type=_positive, default=10.0, metavar="S",
                    help="wait this long for the autopilot's heartbeat")
+    # A string default goes through the type too: $REDLINE_SIGNING_KEY is checked like the
+    # option; "%(default).0s" keeps it out of the help.
+    p.add_argument("--signing-key", type=_signing_key, default=os.environ.get(KEY_ENV) or None,
+                   metavar="FILE",
+                   help="sign every MAVLink 2 packet with the 32-byte secret in FILE (exactly 32 "
+                        "raw bytes, or 64 hex digits, e.g. from `openssl rand -hex 32`) and "
+                        "ignore the vehicle's unsigned or wrongly signed packets; the vehicle "
+                        f"must use the same key. Default: ${KEY_ENV}, a FILE or the 64 hex "
+                        "digits themselves; pymavlink driver only%(default).0s")
     p.add_argument("--log", type=Path, metavar="DIR",
                    help="write the flight log to DIR: flight.mcap (frames, IPS results, "
                         "decisions, parameters) and mavlink.tlog (default: "
@@ -174,13 +193,9 @@ def _run(args: argparse.Namespace) -> int:
     except FlightLogError as exc:
         print(f"companion: error: {exc}", file=sys.stderr)
         return int(ExitCode.USAGE)
-    if tlog is not None:
-        from companion.adapters.pymavlink_link import PymavlinkLink
-
-        link: VehicleLink = PymavlinkLink(args.connect, clock=clock,
-                                          packet_sink=tlog.write_packet)
-    else:
-        link = make_link(args.driver, args.connect, clock=clock)
+    link = make_link(args.driver, args.connect, clock=clock,
+                     packet_sink=tlog.write_packet if tlog is not None else None,
+                     signing_key=args.signing_key)
 
     def camera(vehicle: VehicleLink) -> tuple[FrameSourceLike, Frame]:
         return open_camera(args.camera, vehicle, clock=clock,
@@ -252,6 +267,9 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s",
                         stream=sys.stderr)
     if args.command == "run":
+        if args.driver == "mavsdk" and args.signing_key is not None:
+            parser.error("--signing-key (or $REDLINE_SIGNING_KEY) needs --driver pymavlink: "
+                         "MAVSDK's Python API cannot sign MAVLink 2 packets")
         return _run(args)
     if args.command == "replay":
         from companion.replay import run_replay

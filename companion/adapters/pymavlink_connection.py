@@ -5,6 +5,10 @@ HEARTBEAT and, from its receive thread, keeps what the vehicle sends (heartbeat,
 attitude, landed state, home, COMMAND_ACKs, STATUSTEXTs, PARAM_VALUEs, camera streams) for
 :class:`~companion.adapters.pymavlink_link.PymavlinkLink`, the vehicle link that owns it; the
 wire protocol is in that module's docstring.
+
+With a signing key (docs/mavlink.md, Signing) it signs every packet it sends (link id 0) and
+ignores every packet that is unsigned or wrongly signed (pymavlink hands them over as BAD_DATA):
+they are counted in :attr:`PymavlinkConnection.refused` and logged, at most every 5 s.
 """
 
 from __future__ import annotations
@@ -12,6 +16,7 @@ from __future__ import annotations
 import contextlib
 import errno
 import logging
+import math
 import select
 import threading
 import time
@@ -29,6 +34,7 @@ from companion.adapters.connection import (
     openable_connection,
 )
 from companion.adapters.mavlink_names import mode_name
+from companion.adapters.signing import advance_timestamp, refusal, signing_timestamp
 from companion.adapters.vehicle_link import (
     HEARTBEAT_TIMEOUT_S,
     AutopilotKind,
@@ -45,6 +51,7 @@ log = logging.getLogger(__name__)
 MAV = mavlink2  # message ids, enums and encoders of MAVLink 2 (common + ardupilotmega)
 COMPANION_COMPID = 191  # MAV_COMP_ID_ONBOARD_COMPUTER
 _STATUSTEXT_CHUNK = 50  # characters in one STATUSTEXT
+_REFUSED_LOG_PERIOD_S = 5.0  # ours: one warning per 5 s about packets ignored for signing
 _NOT_VEHICLES = {MAV.MAV_TYPE_GCS, MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_TYPE_CAMERA,
                  MAV.MAV_TYPE_GIMBAL, MAV.MAV_TYPE_ADSB}
 
@@ -138,11 +145,15 @@ class PymavlinkConnection:
     """
 
     def __init__(self, connection: str, params: PymavlinkParams, clock: Clock,
-                 packet_sink: Callable[[bytes], None] | None = None) -> None:
+                 packet_sink: Callable[[bytes], None] | None = None,
+                 signing_key: bytes | None = None) -> None:
         self.connection = connection
         self.params = params
         self._clock = clock
         self._packet_sink = packet_sink  # sees every packet sent and received (the .tlog)
+        self._signing_key = signing_key
+        self.refused = 0  # packets ignored for a missing or wrong signature (rx thread)
+        self._refused_logged_s = -math.inf
         self._conn: Any = None
         self._send_lock = threading.Lock()
         self.cond = threading.Condition()  # guards the state below; the rx thread notifies
@@ -168,6 +179,15 @@ class PymavlinkConnection:
     def mav(self) -> Any:
         """The MAVLink 2 encoder of the open connection (``mav.heartbeat_encode`` ...)."""
         return self._conn.mav
+
+    @property
+    def signing_hint(self) -> str:
+        """Why the vehicle may ignore us: it signs its packets and we do not (or "")."""
+        conn = self._conn
+        if self._signing_key is not None or conn is None or not conn.mav.signing.sig_count:
+            return ""
+        return ("; the vehicle signs its packets (MAVLink 2 signing) and may ignore unsigned "
+                "ones: give its key with --signing-key")
 
     @property
     def armed(self) -> bool:
@@ -199,6 +219,9 @@ class PymavlinkConnection:
         """Open the connection, start the receive thread and wait for the vehicle's heartbeat."""
         deadline = time.monotonic() + timeout_s
         self._conn = _open(self.connection, self.params.source_system, timeout_s, self._clock)
+        if self._signing_key is not None:
+            self._conn.setup_signing(self._signing_key, sign_outgoing=True, link_id=0,
+                                     initial_timestamp=signing_timestamp(time.time()))
         self._thread = threading.Thread(target=self._rx_loop, name="mavlink-rx", daemon=True)
         self._thread.start()
         with self.cond:
@@ -207,7 +230,11 @@ class PymavlinkConnection:
             kind, sysid, compid = self.kind, self.sysid, self.compid
         if kind is None:
             self.close()
-            raise NoHeartbeat(self.connection, timeout_s, connection_hint(self.connection))
+            hint = connection_hint(self.connection)
+            if self.refused:
+                hint = (f"{self.refused} packets ignored for a missing or wrong signature: "
+                        "does the vehicle sign with the same key?")
+            raise NoHeartbeat(self.connection, timeout_s, hint)
         self._conn.mav.srcSystem = sysid
         log.info("connected to %s on %s (sysid %d, compid %d), mode %s", kind.value,
                  self.connection, sysid, compid, self.flight_mode)
@@ -222,6 +249,8 @@ class PymavlinkConnection:
             with contextlib.suppress(OSError):
                 self._conn.close()
             self._conn = None
+            if self.refused:
+                log.warning("%d packets ignored for a missing or wrong signature", self.refused)
 
     def _read(self) -> bytes:
         conn = self._conn
@@ -268,6 +297,13 @@ class PymavlinkConnection:
     def _handle(self, msg: Any) -> None:
         kind = msg.get_type()
         if kind == "BAD_DATA":
+            what = refusal(msg)
+            if what is not None:
+                self.refused += 1
+                if self._clock.now() - self._refused_logged_s >= _REFUSED_LOG_PERIOD_S:
+                    self._refused_logged_s = self._clock.now()
+                    log.warning("ignored %s (signing is on; %d ignored so far)", what,
+                                self.refused)
             return
         src_sys, src_comp, now = msg.get_srcSystem(), msg.get_srcComponent(), self._clock.now()
         with self.cond:
@@ -345,6 +381,8 @@ class PymavlinkConnection:
         if conn is None:
             raise LinkLost(f"MAVLink connection {self.connection!r} is closed")
         with self._send_lock:
+            if self._signing_key is not None:
+                advance_timestamp(conn.mav)
             try:
                 conn.mav.send(msg)
             except OSError as exc:

@@ -26,6 +26,8 @@ Wire protocol (what this driver sends and expects):
   offboard mode; hold is LOITER (5); land is mode LAND (9).
 * Setpoints: SET_POSITION_TARGET_LOCAL_NED, frame LOCAL_NED (1), type_mask 0x09F8 (position +
   yaw), addressed to the vehicle's sysid/compid.
+* Signing (``signing_key``, docs/mavlink.md): every packet sent is signed; unsigned or wrongly
+  signed packets from the vehicle are ignored, counted and logged.
 * Camera discovery: REQUEST_MESSAGE 259 (CAMERA_INFORMATION) and 269 (VIDEO_STREAM_INFORMATION)
   to compids 100..105 (those seen with a CAMERA heartbeat first), then the legacy 521 and 2504;
   the ``uri`` fields of the VIDEO_STREAM_INFORMATION replies are the answer.
@@ -73,11 +75,13 @@ class PymavlinkLink(VehicleLink):
 
     def __init__(self, connection: str, params: PymavlinkParams | None = None,
                  clock: Clock | None = None,
-                 packet_sink: Callable[[bytes], None] | None = None) -> None:
+                 packet_sink: Callable[[bytes], None] | None = None,
+                 signing_key: bytes | None = None) -> None:
         self.connection = connection
         self.params = params or PymavlinkParams()
         self._clock = clock or WallClock()
-        self._mavlink = PymavlinkConnection(connection, self.params, self._clock, packet_sink)
+        self._mavlink = PymavlinkConnection(connection, self.params, self._clock, packet_sink,
+                                            signing_key)
         self._t0 = self._clock.now()  # the companion's boot, for time_boot_ms
 
     def connect(self, timeout_s: float) -> VehicleInfo:
@@ -122,8 +126,8 @@ class PymavlinkLink(VehicleLink):
                                      self._text_since(sent_s))
         if check:
             raise CommandRefused(command_name(command),
-                                 f"no COMMAND_ACK after {self.params.command_retries + 1} tries",
-                                 self._text_since(sent_s))
+                                 f"no COMMAND_ACK after {self.params.command_retries + 1} tries"
+                                 + mavlink.signing_hint, self._text_since(sent_s))
         return None
 
     def _text_since(self, t_s: float) -> str | None:

@@ -28,6 +28,7 @@ from contextlib import ExitStack
 from simbridge.cli.options import (
     add_camera_size_argument,
     add_duration_argument,
+    add_signing_argument,
     add_track_arguments,
     add_video_arguments,
     chosen_track,
@@ -84,6 +85,7 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
                    help="give up when no autopilot HEARTBEAT arrives within this time")
     g.add_argument("--bind", metavar="HOST", default="127.0.0.1",
                    help="local address of the video server (and of a udpout link's socket)")
+    add_signing_argument(g, "every packet from the vehicle that is not signed with it")
 
     g = parser.add_argument_group("the track in the vehicle's local frame")
     add_track_arguments(g)
@@ -159,7 +161,8 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> FollowBridge:
     video = open_video(args)
     stack.callback(video.close)
     video.start()
-    link = _open_link(args.follow, args.sysid or 1, args.bind, args.connect_timeout)
+    link = _open_link(args.follow, args.sysid or 1, args.bind, args.connect_timeout,
+                      args.signing_key)
     stack.callback(link.close)
     component = CameraComponent(cam_params, video.stream_url, args.sysid or 1)
     log.info("simbridge camera: track %r, %dx%d at %g Hz (latency %g s) on %s; waiting for the "
@@ -168,7 +171,8 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> FollowBridge:
     return FollowBridge(params, link, camera, video.publish_rgb, component)
 
 
-def _open_link(conn: str, sysid: int, bind: str, timeout_s: float) -> MavlinkLink:
+def _open_link(conn: str, sysid: int, bind: str, timeout_s: float,
+               signing_key: bytes | None) -> MavlinkLink:
     """Open the link; a ``tcp:`` one is retried until ``timeout_s`` (ArduPilot SITL opens its
     SERIAL1/2 ports only once it has booted, so the bridge may be started first)."""
     deadline = time.monotonic() + timeout_s
@@ -176,7 +180,7 @@ def _open_link(conn: str, sysid: int, bind: str, timeout_s: float) -> MavlinkLin
         try:
             with contextlib.redirect_stdout(io.StringIO()):  # pymavlink prints its retries
                 return MavlinkLink(conn, sysid, bind, "onboard",
-                                   tcp_lost_error=VehicleLinkLostError)
+                                   tcp_lost_error=VehicleLinkLostError, signing_key=signing_key)
         except LinkOpenError as exc:
             if not conn.startswith("tcp:") or time.monotonic() >= deadline:
                 if conn.startswith("tcp:"):

@@ -10,12 +10,14 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+import os
 import signal
 import threading
 from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
+from simbridge.mavlink.signing import KEY_ENV, SigningKeyError, read_signing_key
 from simbridge.realtime.video import MjpegServer
 from simbridge.sensors.camera import RenderError
 from simbridge.world.track import Track, random_track, resolve_track
@@ -72,6 +74,28 @@ def connection_arg(text: str) -> str:
         if not lowest <= port <= 65535:
             raise argparse.ArgumentTypeError(f"{text!r}: port {port} is not in {lowest}..65535")
     return text
+
+
+def signing_key_arg(text: str) -> bytes:
+    """An argparse type: the MAVLink 2 signing key of a key file (or of $REDLINE_SIGNING_KEY)."""
+    try:
+        return read_signing_key(text)
+    except SigningKeyError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None
+
+
+def add_signing_argument(group: ArgumentGroup, refused: str) -> None:
+    """--signing-key FILE, from $REDLINE_SIGNING_KEY by default; ``refused`` says what the
+    command refuses that is not signed."""
+    # A string default goes through the type too: $REDLINE_SIGNING_KEY is checked like the
+    # option; "%(default).0s" keeps it out of the help.
+    group.add_argument("--signing-key", metavar="FILE", type=signing_key_arg,
+                       default=os.environ.get(KEY_ENV) or None,
+                       help="MAVLink 2 signing: sign every packet sent with the 32-byte secret "
+                       "in FILE (exactly 32 raw bytes, or 64 hex digits, e.g. from `openssl "
+                       f"rand -hex 32`) and refuse {refused}, logged and counted. Default: "
+                       f"${KEY_ENV}, a FILE or the 64 hex digits themselves; none: no signing"
+                       "%(default).0s")
 
 
 def add_track_arguments(group: ArgumentGroup) -> None:

@@ -5,6 +5,8 @@ companion's ``udpin://0.0.0.0:14540``) and to a ground station on 127.0.0.1:1455
 ``--master udpin:0.0.0.0:14550``). ArduPilot persona: serves tcp 127.0.0.1:5760 like ArduPilot
 SITL's SERIAL0. The camera is an MJPEG stream at ``http://127.0.0.1:PORT/stream.mjpg``,
 advertised by a MAVLink camera component (compid 100). Ctrl-C or SIGTERM stops it cleanly.
+With ``--signing-key`` every link signs what it sends and refuses every packet not signed with
+that key (:mod:`simbridge.mavlink.link`).
 
 Wiring: :func:`add_serve_arguments` fills a parser, :func:`run_serve` runs it and returns the
 exit code (0 after a clean stop, 2 for a configuration error such as a taken port);
@@ -25,6 +27,7 @@ from simbridge.autopilot.rules import AutopilotError, AutopilotRules
 from simbridge.cli.options import (
     add_camera_size_argument,
     add_duration_argument,
+    add_signing_argument,
     add_track_arguments,
     add_video_arguments,
     chosen_track,
@@ -73,6 +76,8 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
                    help="local address of listening sockets, udpout sources and the video server")
     g.add_argument("--sysid", type=mavlink_id_arg, default=1,
                    help="MAVLink system id of the vehicle")
+    add_signing_argument(g, "every packet that is not signed with it, on every link "
+                         "(commands, setpoints, parameters, heartbeats alike)")
     g.add_argument("--home", metavar="LAT,LON,ALT", type=_home,
                    default="47.397742,8.545594,488.0",
                    help="where local (0, 0, 0) is, degrees and metres AMSL (PX4 SITL's home)")
@@ -183,8 +188,9 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
     else:
         persona = px4_persona(ap, args.home, args.sysid, time.time())
     links = []
-    for conn, profile in _connections(args):
-        link = MavlinkLink(conn, args.sysid, args.bind, profile)
+    for link_id, (conn, profile) in enumerate(_connections(args)):
+        link = MavlinkLink(conn, args.sysid, args.bind, profile, signing_key=args.signing_key,
+                           link_id=link_id)
         stack.callback(link.close)
         links.append(link)
     server = MavlinkServer(persona, links, component)

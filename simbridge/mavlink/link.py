@@ -11,6 +11,14 @@ sequence counter (the autopilot, compid 1, and the camera, compid 100, share a l
 sequence). Bytes that are not MAVLink, or packets with a bad CRC, are counted and logged and
 never raise: a fuzzing client cannot stop the vehicle.
 
+With a signing key (``signing_key``; docs/mavlink.md, Signing) every packet the link packs is
+signed (its own ``link_id``, the timestamp from the wall clock) and every packet it receives
+must be signed with that key: unsigned ones (MAVLink 1 included), wrongly signed or replayed
+ones, and messages of ids the dialect does not know (their signature cannot be checked) are
+all refused, counted in :attr:`LinkStats.refused` and logged with their sender, at most every
+5 s. Packets forwarded from another link (:meth:`MavlinkLink.send_raw`) keep their own
+signature.
+
 A link that follows someone else's vehicle (``simbridge camera --follow``) learns the vehicle's
 system id only from its first HEARTBEAT, after the link is open (:meth:`MavlinkLink.set_sysid`),
 and opens a ``tcp:`` connection (a client, e.g. to ArduPilot SITL's SERIAL1 on 5762) with
@@ -23,8 +31,10 @@ from __future__ import annotations
 import contextlib
 import ipaddress
 import logging
+import math
 import socket
 import threading
+import time
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -32,9 +42,12 @@ from typing import Any
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import all as mavlink2
 
+from simbridge.mavlink.signing import advance_timestamp, refusal, signing_timestamp
+
 log = logging.getLogger(__name__)
 
 _RECV_CHUNK = 65536  # bytes asked of the transport per read; a UDP datagram fits
+_REFUSED_LOG_PERIOD_S = 5.0  # ours: one warning per 5 s about refused unsigned packets
 
 
 def _is_loopback(host: str) -> bool:
@@ -57,6 +70,7 @@ class LinkStats:
     sent: int = 0
     corrupt: int = 0  # BAD_DATA packets: garbage bytes, bad CRC, bad flags
     send_errors: int = 0
+    refused: int = 0  # with signing on: unsigned, wrongly signed or unknown packets
 
 
 class MavlinkLink:
@@ -65,12 +79,14 @@ class MavlinkLink:
     ``profile`` names the stream-rate table the persona applies to this link ("onboard" for an
     offboard-API link, "gcs" for a ground station), as PX4 configures each MAVLink instance.
     ``tcp_lost_error``: raised (with the reason) when the other end of a ``tcp:`` connection
-    closes it or the socket fails; None: pymavlink's behaviour.
+    closes it or the socket fails; None: pymavlink's behaviour. ``signing_key``: sign as link
+    ``link_id`` and refuse what is not signed with that key (see the module docstring).
     """
 
     def __init__(
         self, conn: str, sysid: int, bind_host: str = "127.0.0.1", profile: str = "onboard",
-        *, tcp_lost_error: type[Exception] | None = None,
+        *, tcp_lost_error: type[Exception] | None = None, signing_key: bytes | None = None,
+        link_id: int = 0,
     ) -> None:
         self.name = conn
         self.profile = profile
@@ -101,10 +117,16 @@ class MavlinkLink:
         self._conn.WIRE_PROTOCOL_VERSION = "2.0"
         self._conn.first_byte = False
         self._mav = mav
+        self._signing = signing_key is not None
+        self._refused_logged_s = -math.inf
+        if signing_key is not None:
+            self._conn.setup_signing(signing_key, sign_outgoing=True, link_id=link_id,
+                                     initial_timestamp=signing_timestamp(time.time()))
         # A UDP datagram is whole: bytes left unparsed at its end are garbage, not the start of
         # a packet the next datagram completes (keeping them would swallow the next good one).
         self._datagrams = isinstance(self._conn, mavutil.mavudp)
-        log.info("MAVLink link %s open (%s stream rates)", conn, profile)
+        log.info("MAVLink link %s open (%s stream rates%s)", conn, profile,
+                 f", signed as link {link_id}" if self._signing else "")
 
     def set_sysid(self, sysid: int) -> None:
         """Send as system ``sysid`` from now on."""
@@ -119,6 +141,8 @@ class MavlinkLink:
             mav.srcComponent = compid
             mav.seq = self._seq.get(compid, 0)
             self._seq[compid] = (mav.seq + 1) % 256
+            if self._signing:
+                advance_timestamp(mav)
             try:
                 buf = msg.pack(mav)
             except Exception as exc:  # struct.error and friends: a field out of its range
@@ -223,8 +247,16 @@ class MavlinkLink:
             return []
         good: list[mavlink2.MAVLink_message] = []
         for m in msgs:
-            if m.get_type() == "BAD_DATA":
-                self._count_corrupt(str(getattr(m, "reason", "?")))
+            kind = m.get_type()
+            if kind == "BAD_DATA":
+                what = refusal(m)
+                if what is None:
+                    self._count_corrupt(str(getattr(m, "reason", "?")))
+                else:
+                    self._count_refused(what)
+                continue
+            if self._signing and kind.startswith("UNKNOWN"):
+                self._count_refused(f"{kind} (its signature cannot be checked)")
                 continue
             self.stats.received += 1
             good.append(m)
@@ -239,6 +271,14 @@ class MavlinkLink:
         if n <= 10 or n % 100 == 0:
             log.warning("link %s: corrupt packet #%d dropped (%s)", self.name, n, reason)
 
+    def _count_refused(self, what: str) -> None:
+        self.stats.refused += 1
+        if time.monotonic() - self._refused_logged_s >= _REFUSED_LOG_PERIOD_S:
+            self._refused_logged_s = time.monotonic()
+            log.warning("link %s: refused %s: signing is on, only packets signed with the "
+                        "vehicle's key are served (%d refused so far)", self.name, what,
+                        self.stats.refused)
+
     def _reset_parser(self) -> None:
         mav = self._mav
         mav.buf = bytearray()
@@ -249,6 +289,7 @@ class MavlinkLink:
         with contextlib.suppress(OSError):
             self._conn.close()
         log.info(
-            "MAVLink link %s closed: %d received, %d sent, %d corrupt",
+            "MAVLink link %s closed: %d received, %d sent, %d corrupt%s",
             self.name, self.stats.received, self.stats.sent, self.stats.corrupt,
+            f", {self.stats.refused} refused (signing)" if self._signing else "",
         )

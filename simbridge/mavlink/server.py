@@ -6,7 +6,8 @@ broadcast camera request) it goes to the :class:`CameraComponent`; everything el
 persona. Replies go back on the link the request came in on, from the answering component.
 :meth:`MavlinkServer.emit` sends the 1 Hz heartbeats (and one at once when the armed state or the
 mode changes, so a client sees a switch without waiting up to a second), STATUSTEXT, and every
-link's due telemetry. Both take the simulated time; neither blocks.
+link's due telemetry. Both take the simulated time; neither blocks. With signing on, the links
+refuse every unsigned or wrongly signed packet before it is routed (:mod:`simbridge.mavlink.link`).
 """
 
 from __future__ import annotations
