@@ -139,6 +139,11 @@ class Mission:
             takeoff_s = self._takeoff_s = self.clock.now()
             self.link.takeoff(runtime.takeoff_altitude_m)
         except CommandRefused as exc:
+            sample = self.link.telemetry()
+            if sample is not None and not sample.telemetry.landed:  # e.g. a resent take-off
+                try_command(self.link.land)
+                return status.outcome(ExitCode.COMMAND_REFUSED, f"{exc}, but the vehicle is in "
+                                      "the air: landing was commanded")
             try_command(self.link.disarm)
             return status.outcome(ExitCode.COMMAND_REFUSED, f"{exc}; the vehicle stayed on "
                                   "the ground")

@@ -85,6 +85,14 @@ def test_arm_refused_exits_6_and_never_takes_off() -> None:
     assert "takeoff" not in link.names() and not link.setpoints
 
 
+def test_a_take_off_refused_in_the_air_is_landed_not_left_hovering() -> None:
+    link = link_with(Faults(takeoff_ack_lost=True))
+    out = fly(link)
+    assert out.code is ExitCode.COMMAND_REFUSED
+    assert out.message.endswith("but the vehicle is in the air: landing was commanded")
+    assert link.names()[-2:] == ["land", "close"] and "disarm" not in link.names()
+
+
 def test_leaving_offboard_stops_commanding_and_exits_8() -> None:
     link = link_with(Faults(leave_offboard_after_s=0.3))
     out = fly(link, ScriptedPilot(follow_s=30.0))

@@ -28,6 +28,7 @@ class Faults:
     leave_offboard_after_s: float | None = None  # seconds in OFFBOARD, then HOLD (failsafe)
     telemetry_stops_after_s: float | None = None  # seconds after take-off
     wait_ready_error: Exception | None = None  # what wait_ready raises (NotReady, NoHeartbeat)
+    takeoff_ack_lost: bool = False  # takes off, but the resent NAV_TAKEOFF is DENIED after 0.5 s
 
 
 @dataclass
@@ -113,6 +114,10 @@ class FakeVehicleLink(vl.VehicleLink):
     def takeoff(self, altitude_m: float) -> None:
         self._takeoff_s = self._call("takeoff")
         self.mode, self._target_h = "TAKEOFF", altitude_m
+        if self.faults.takeoff_ack_lost:
+            self.clock.sleep(0.5)  # the first ACK lost; the resend finds the vehicle climbing
+            self._advance(self.clock.now())
+            raise vl.CommandRefused("NAV_TAKEOFF", "DENIED", "Takeoff denied: already flying")
 
     def start_offboard(self) -> None:
         now = self._call("start_offboard")
