@@ -165,7 +165,7 @@ class PymavlinkConnection:
         self.base_mode = 0
         self.custom_mode = 0
         self.system_status = 0
-        self.heartbeat_s: float | None = None
+        self.heard_s: float | None = None  # the autopilot's last message, of any kind
         self.lost_reason: str | None = None
         self.vehicle = VehicleState()
         self.acks: deque[Ack] = deque(maxlen=100)
@@ -311,6 +311,8 @@ class PymavlinkConnection:
                 self._on_heartbeat(msg, src_sys, src_comp, now)
             if self.kind is None or src_sys != self.sysid:
                 return
+            if src_comp == self.compid:
+                self.heard_s = now
             if kind == "VIDEO_STREAM_INFORMATION":
                 uris = self.streams.setdefault(src_comp, [])
                 if msg.uri and msg.uri not in uris:
@@ -372,7 +374,7 @@ class PymavlinkConnection:
         if src_comp != self.compid:
             return
         self.base_mode, self.custom_mode = int(msg.base_mode), int(msg.custom_mode)
-        self.system_status, self.heartbeat_s = int(msg.system_status), now
+        self.system_status = int(msg.system_status)
         self.cond.notify_all()
 
     def send(self, msg: Any) -> None:

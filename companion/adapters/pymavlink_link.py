@@ -310,12 +310,14 @@ class PymavlinkLink(VehicleLink):
     def ensure_alive(self) -> None:
         mavlink = self._mavlink
         with mavlink.cond:
-            reason, last = mavlink.lost_reason, mavlink.heartbeat_s
+            reason, last = mavlink.lost_reason, mavlink.heard_s
         if reason is not None:
             raise LinkLost(f"MAVLink link {self.connection!r} lost: {reason}")
+        # any message from the autopilot proves the link: on a lossy radio two 1 Hz
+        # heartbeats in a row go missing while its telemetry, tens of Hz, still arrives
         if last is not None and self._clock.now() - last > self.params.heartbeat_timeout_s:
-            raise LinkLost(f"no heartbeat from the vehicle on {self.connection!r} for "
-                           f"{self._clock.now() - last:.1f} s")
+            raise LinkLost(f"nothing from the vehicle on {self.connection!r} for "
+                           f"{self._clock.now() - last:.1f} s (no heartbeat, no telemetry)")
 
     def recent_statustexts(self, since_s: float | None = None) -> list[str]:
         with self._mavlink.cond:

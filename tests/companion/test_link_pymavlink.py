@@ -131,14 +131,25 @@ def test_camera_discovery_returns_the_advertised_uri(px4: tuple[FakeVehicle, Pym
 
 
 @pytest.mark.realtime
-def test_heartbeat_silence_is_link_lost(px4: tuple[FakeVehicle, PymavlinkLink]) -> None:
+def test_silence_is_link_lost(px4: tuple[FakeVehicle, PymavlinkLink]) -> None:
     vehicle, link = px4
     link.connect(2.0)
     link.ensure_alive()
-    vehicle.heartbeat = False
+    vehicle.silent = True
     time.sleep(0.7)
-    with pytest.raises(LinkLost, match="no heartbeat"):
+    lost = r"nothing from the vehicle .* \(no heartbeat, no telemetry\)"
+    with pytest.raises(LinkLost, match=lost):
         link.ensure_alive()
+
+
+@pytest.mark.realtime
+def test_telemetry_without_heartbeats_keeps_the_link(px4: tuple[FakeVehicle, PymavlinkLink]
+                                                     ) -> None:
+    vehicle, link = px4
+    link.connect(2.0)
+    vehicle.heartbeat = False  # lost on a bad radio, while the 20 Hz telemetry gets through
+    time.sleep(0.7)
+    link.ensure_alive()
 
 
 @pytest.mark.parametrize(("kind", "custom_mode", "name"), [

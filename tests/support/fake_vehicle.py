@@ -50,6 +50,7 @@ class FakeVehicle:
         self.texts: dict[int, str] = {}
         self.received: list[Any] = []
         self.heartbeat = True
+        self.silent = False  # sends nothing at all
         self.stream_uri: str | None = None
         self.position = (1.0, 2.0, -0.5, 0.0, 0.0, 0.0)
         self.yaw = 0.25
@@ -72,7 +73,7 @@ class FakeVehicle:
         next_s = 0.0
         while not self._stop.is_set():
             now = time.monotonic()
-            if now >= next_s:
+            if now >= next_s and not self.silent:
                 next_s = now + 0.05
                 self.cam.send(self.cam.heartbeat_encode(M.MAV_TYPE_CAMERA,
                                                         M.MAV_AUTOPILOT_INVALID, 0, 0, 4))
