@@ -124,18 +124,22 @@ class Mixer:
     ) -> tuple[float, float, float, float]:
         """Rotor thrust commands (N) in [0, max]; roll/pitch keep priority over yaw and thrust."""
         base = thrust_n * 0.25
-        x = tau_x * self._inv_s
-        y = tau_y * self._inv_s
+        inv_s = self._inv_s
+        x = tau_x * inv_s
+        y = tau_y * inv_s
         z = tau_z * self._inv_k
         top = self._max
-        t1 = base - x + y + z
-        t2 = base + x - y + z
-        t3 = base + x + y - z
-        t4 = base - x - y - z
+        lo = base - x  # the rotors' shared partial sums, left to right as written out
+        hi = base + x
+        t1 = lo + y + z
+        t2 = hi - y + z
+        t3 = hi + y - z
+        t4 = lo - y - z
         if (
-            0.0 <= t1 <= top and 0.0 <= t2 <= top and 0.0 <= t3 <= top and 0.0 <= t4 <= top
-        ):  # the common case: nothing saturates
-            return (t1, t2, t3, t4)
+            t1 >= 0.0 and t2 >= 0.0 and t3 >= 0.0 and t4 >= 0.0
+            and t1 <= top and t2 <= top and t3 <= top and t4 <= top
+        ):  # fmt: skip
+            return (t1, t2, t3, t4)  # the common case: nothing saturates
         return self._desaturate(base, x, y, z)
 
     def _desaturate(
