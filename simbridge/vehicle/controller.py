@@ -14,8 +14,11 @@ Two presets, chosen by name with :func:`~simbridge.vehicle.controller_params.con
 Both hold yaw at the target yaw, limit speed and tilt, and run every physics step. All state is
 scalar floats (see :mod:`simbridge.vehicle.quadrotor` for why). Each reads its per-step
 constants from a slotted frozen dataclass (``gains``): as fast as unpacking them from a tuple
-into locals, within 1 % either way (``python tools/bench/controller.py``, 1.8 us per Minidrone
-update, 2.9 us per cascade update).
+into locals, within 1 % either way. The Euler angles come from one
+:func:`~simbridge.vehicle.rotation.attitude_terms` call, the cascade's six PID axes from two
+:class:`~simbridge.vehicle.pid.PidAxes` calls; each such call costs 2-3 % of an update, which
+the rest of the update wins back (``redline-bench-controller --baseline d099a8e``: 1.7 us per
+Minidrone update, 2.8 us per cascade update, no slower than the controllers before the split).
 """
 
 from __future__ import annotations

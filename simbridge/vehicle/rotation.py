@@ -1,9 +1,9 @@
-"""Attitude conversions, written once: quaternion <-> ZYX Euler angles, quaternion -> rotation
-matrix, yaw, and angle wrapping.
+"""Attitude conversions, written once: quaternion <-> ZYX Euler angles (with the wrapped yaw
+error the controllers steer by), quaternion -> rotation matrix, yaw.
 
 Quaternions are (w, x, y, z), unit, rotating body FRD vectors into NED; Euler angles are ZYX
 (yaw about down, then pitch, then roll), yaw clockwise from north. Plain floats, no numpy: the
-controllers call these every physics step (see :mod:`simbridge.vehicle.quadrotor`).
+controllers call :func:`attitude_terms` every physics step (see :mod:`simbridge.vehicle.quadrotor`).
 """
 
 from __future__ import annotations
@@ -17,32 +17,49 @@ _TWO_PI = 2.0 * math.pi
 Matrix3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
 
 
+def attitude_terms(
+    qw: float, qx: float, qy: float, qz: float, yaw_target_rad: float
+) -> tuple[float, float, float, float, float, float, float]:
+    """``(roll, pitch, yaw, yaw_error, sin_pitch, cos_yaw, sin_yaw)``: the Euler angles in rad,
+    ``yaw_target_rad - yaw`` wrapped to [-pi, pi), and the terms the angles come from.
+
+    ``sin_pitch`` is taken before clipping to [-1, 1] for ``asin``; ``cos_yaw, sin_yaw`` are the
+    direction of the body x axis over the floor (both 0 when it points straight up or down). One
+    call gives a controller all it needs: wrapping the yaw error in a second call cost 2.5 % of a
+    Minidrone update and 1 % of a cascade update (``redline-bench-controller``).
+    """
+    yy = qy * qy
+    roll = atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + yy))
+    s = 2.0 * (qw * qy - qz * qx)
+    pitch = asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
+    hx = 1.0 - 2.0 * (yy + qz * qz)  # the body x axis: north and east components
+    hy = 2.0 * (qw * qz + qx * qy)
+    try:
+        hn = 1.0 / sqrt(hx * hx + hy * hy)
+    except ZeroDivisionError:  # the body x axis is vertical
+        hn = 0.0
+    yaw = atan2(hy, hx)
+    return roll, pitch, yaw, (yaw_target_rad - yaw + _PI) % _TWO_PI - _PI, s, hx * hn, hy * hn
+
+
 def euler_terms(
     qw: float, qx: float, qy: float, qz: float
 ) -> tuple[float, float, float, float, float, float]:
-    """``(roll, pitch, yaw, sin_pitch, cos_yaw, sin_yaw)``: the Euler angles in rad and the terms
-    they come from, for callers that need them without more trigonometry. ``sin_pitch`` is taken
-    before clipping to [-1, 1] for ``asin``; ``cos_yaw, sin_yaw`` are the direction of the body x
-    axis over the floor (both 0 when it points straight up or down)."""
-    roll = atan2(2.0 * (qw * qx + qy * qz), 1.0 - 2.0 * (qx * qx + qy * qy))
-    s = 2.0 * (qw * qy - qz * qx)
-    pitch = asin(1.0 if s > 1.0 else (-1.0 if s < -1.0 else s))
-    hx = 1.0 - 2.0 * (qy * qy + qz * qz)  # the body x axis: north and east components
-    hy = 2.0 * (qw * qz + qx * qy)
-    h2 = hx * hx + hy * hy
-    hn = 1.0 / sqrt(h2) if h2 > 0.0 else 0.0
-    return roll, pitch, atan2(hy, hx), s, hx * hn, hy * hn
+    """``(roll, pitch, yaw, sin_pitch, cos_yaw, sin_yaw)``: :func:`attitude_terms` without the
+    yaw error."""
+    roll, pitch, yaw, _, s, cy, sy = attitude_terms(qw, qx, qy, qz, 0.0)
+    return roll, pitch, yaw, s, cy, sy
 
 
 def euler_from_quaternion(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
     """(roll, pitch, yaw) in rad."""
-    roll, pitch, yaw, _, _, _ = euler_terms(qw, qx, qy, qz)
+    roll, pitch, yaw, _, _, _, _ = attitude_terms(qw, qx, qy, qz, 0.0)
     return roll, pitch, yaw
 
 
 def yaw_from_quaternion(qw: float, qx: float, qy: float, qz: float) -> float:
     """Yaw in rad: the heading of the body x axis, clockwise from north."""
-    return euler_terms(qw, qx, qy, qz)[2]
+    return attitude_terms(qw, qx, qy, qz, 0.0)[2]
 
 
 def quaternion_from_euler(
@@ -70,8 +87,3 @@ def rotation_from_quaternion(qw: float, qx: float, qy: float, qz: float) -> Matr
         (2.0 * (xy + wz), 1.0 - 2.0 * (xx + zz), 2.0 * (yz - wx)),
         (2.0 * (xz - wy), 2.0 * (yz + wx), 1.0 - 2.0 * (xx + yy)),
     )
-
-
-def wrap_angle(angle_rad: float) -> float:
-    """The angle in [-pi, pi)."""
-    return (angle_rad + _PI) % _TWO_PI - _PI
