@@ -16,9 +16,10 @@ scalar floats (see :mod:`simbridge.vehicle.quadrotor` for why). Each reads its p
 constants from a slotted frozen dataclass (``gains``): as fast as unpacking them from a tuple
 into locals, within 1 % either way. The Euler angles come from one
 :func:`~simbridge.vehicle.rotation.attitude_terms` call, the cascade's six PID axes from two
-:class:`~simbridge.vehicle.pid.PidAxes` calls; each such call costs 2-3 % of an update, which
-the rest of the update wins back (``redline-bench-controller --baseline d099a8e``: 1.7 us per
-Minidrone update, 2.8 us per cascade update, no slower than the controllers before the split).
+:class:`~simbridge.vehicle.pid.PidAxes` calls; each such call costs about 2 % of an update,
+which the rest of the update wins back: against the controllers before they were split
+(``redline-bench-controller --baseline d099a8e``) the Minidrone update takes 0.97 of the time
+(1.7 us) and the cascade update 0.99 (2.7 us).
 """
 
 from __future__ import annotations
