@@ -14,8 +14,12 @@ Two presets, chosen by name with :func:`~simbridge.vehicle.controller_params.con
 Both hold yaw at the target yaw, limit speed and tilt, and run every physics step. All state is
 scalar floats (see :mod:`simbridge.vehicle.quadrotor` for why). Each reads its per-step
 constants from a slotted frozen dataclass (``gains``): as fast as unpacking them from a tuple
-into locals, within 1 % either way (``redline-bench-controller``, 1.8 us per Minidrone
-update, 2.9 us per cascade update).
+into locals, within 1 % either way. The Euler angles come from one
+:func:`~simbridge.vehicle.rotation.attitude_terms` call, the cascade's six PID axes from two
+:class:`~simbridge.vehicle.pid.PidAxes` calls; each such call costs about 2 % of an update,
+which the rest of the update wins back: against the controllers before they were split
+(``redline-bench-controller --baseline d099a8e``) the Minidrone update takes 0.97 of the time
+(1.7 us) and the cascade update 0.99 (2.7 us).
 """
 
 from __future__ import annotations
