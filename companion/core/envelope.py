@@ -17,18 +17,9 @@ The envelope is pure, like the rest of the core, so a replayed flight refuses th
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
 
 from companion.core.params import SafetyParams
 from companion.core.types import Setpoint, Telemetry
-
-
-@dataclass(frozen=True)
-class _Admitted:
-    t_s: float
-    north_m: float
-    east_m: float
-    down_m: float
 
 
 class SafetyEnvelope:
@@ -37,17 +28,16 @@ class SafetyEnvelope:
     def __init__(self, params: SafetyParams) -> None:
         self.params = params
         self.origin_ned_m: tuple[float, float, float] | None = None  # the first admitted position
-        self._last: _Admitted | None = None
+        self._last: tuple[float, float, float, float] | None = None  # t_s, north, east, down
 
     def admit(self, t_s: float, telemetry: Telemetry) -> str | None:
         """None if the core may act on ``telemetry``; otherwise why it may not."""
         reason = self._refusal(t_s, telemetry)
         if reason is not None:
             return reason
-        north, east, down = telemetry.position_ned_m
         if self.origin_ned_m is None:
-            self.origin_ned_m = (north, east, down)
-        self._last = _Admitted(t_s, north, east, down)
+            self.origin_ned_m = telemetry.position_ned_m
+        self._last = (t_s, *telemetry.position_ned_m)
         return None
 
     def contains(self, setpoint: Setpoint) -> bool:
@@ -87,16 +77,17 @@ class SafetyEnvelope:
         if not math.isfinite(north + east + down + vn + ve + vd + tel.yaw_rad + tel.roll_rad
                              + tel.pitch_rad) and not tel.is_finite():
             return "telemetry not finite"
-        if max(abs(north), abs(east), abs(down)) > p.max_position_m:
+        limit = p.max_position_m
+        if not (-limit <= north <= limit and -limit <= east <= limit and -limit <= down <= limit):
             return f"position ({north:.3g}, {east:.3g}, {down:.3g}) m beyond any flight"
         speed_sq = vn * vn + ve * ve + vd * vd
         if not speed_sq <= p.max_speed_m_s ** 2:
             return f"speed {math.sqrt(speed_sq):.3g} m/s above {p.max_speed_m_s:g} m/s"
-        last = self._last
-        if last is not None:
-            dn, de, dd = north - last.north_m, east - last.east_m, down - last.down_m
-            reach = p.max_speed_m_s * max(0.0, t_s - last.t_s) + p.jump_margin_m
+        if self._last is not None:
+            last_s, last_n, last_e, last_d = self._last
+            dn, de, dd = north - last_n, east - last_e, down - last_d
+            reach = p.max_speed_m_s * max(0.0, t_s - last_s) + p.jump_margin_m
             if dn * dn + de * de + dd * dd > reach * reach:
                 return (f"position jumped {math.sqrt(dn * dn + de * de + dd * dd):.3g} m in "
-                        f"{t_s - last.t_s:.3g} s")
+                        f"{t_s - last_s:.3g} s")
         return None

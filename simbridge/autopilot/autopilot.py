@@ -34,7 +34,7 @@ from simbridge.autopilot.telemetry import AutopilotEvent, VehicleTelemetry
 from simbridge.vehicle.controller import create_controller
 from simbridge.vehicle.controller_params import ControllerParams
 from simbridge.vehicle.quadrotor import MamboParams, Quadrotor
-from simbridge.vehicle.rotation import euler_terms, yaw_from_quaternion
+from simbridge.vehicle.rotation import attitude_terms, yaw_from_quaternion
 
 _IDLE = (0.0, 0.0, 0.0, 0.0)
 
@@ -372,7 +372,7 @@ class Autopilot:
     def _snapshot(
         self, pos: Vec3, vel: Vec3, quat: tuple[float, float, float, float], rates: Vec3
     ) -> VehicleTelemetry:
-        roll, pitch, yaw, _, _, _ = euler_terms(*quat)
+        roll, pitch, yaw, _, _, _, _ = attitude_terms(*quat, 0.0)
         return VehicleTelemetry(
             t_s=self._t_s,
             position_ned_m=pos,

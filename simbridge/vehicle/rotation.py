@@ -42,15 +42,6 @@ def attitude_terms(
     return roll, pitch, yaw, (yaw_target_rad - yaw + _PI) % _TWO_PI - _PI, s, hx * hn, hy * hn
 
 
-def euler_terms(
-    qw: float, qx: float, qy: float, qz: float
-) -> tuple[float, float, float, float, float, float]:
-    """``(roll, pitch, yaw, sin_pitch, cos_yaw, sin_yaw)``: :func:`attitude_terms` without the
-    yaw error."""
-    roll, pitch, yaw, _, s, cy, sy = attitude_terms(qw, qx, qy, qz, 0.0)
-    return roll, pitch, yaw, s, cy, sy
-
-
 def euler_from_quaternion(qw: float, qx: float, qy: float, qz: float) -> tuple[float, float, float]:
     """(roll, pitch, yaw) in rad."""
     roll, pitch, yaw, _, _, _, _ = attitude_terms(qw, qx, qy, qz, 0.0)
