@@ -29,6 +29,10 @@ class SafetyEnvelope:
         self.params = params
         self.origin_ned_m: tuple[float, float, float] | None = None  # the first admitted position
         self._last: tuple[float, float, float, float] | None = None  # t_s, north, east, down
+        # what every step compares against, worked out once
+        self._radius_sq = params.fence_radius_m ** 2
+        self._floor_m, self._ceiling_m = 0.0, -params.fence_height_m  # down coordinates
+        self._speed_sq = params.max_speed_m_s ** 2
 
     def admit(self, t_s: float, telemetry: Telemetry) -> str | None:
         """None if the core may act on ``telemetry``; otherwise why it may not."""
@@ -45,11 +49,10 @@ class SafetyEnvelope:
         origin = self.origin_ned_m
         if origin is None:
             raise ValueError("no telemetry admitted yet: the fence has no centre")
-        p = self.params
         dn, de = setpoint.north_m - origin[0], setpoint.east_m - origin[1]
         # NaN fails every comparison below; an infinity fails the radius or the height
-        return (dn * dn + de * de <= p.fence_radius_m ** 2
-                and -p.fence_height_m <= setpoint.down_m <= 0.0
+        return (dn * dn + de * de <= self._radius_sq
+                and self._ceiling_m <= setpoint.down_m <= self._floor_m
                 and math.isfinite(setpoint.yaw_rad))
 
     def clamp(self, setpoint: Setpoint) -> Setpoint:
@@ -81,12 +84,13 @@ class SafetyEnvelope:
         if not (-limit <= north <= limit and -limit <= east <= limit and -limit <= down <= limit):
             return f"position ({north:.3g}, {east:.3g}, {down:.3g}) m beyond any flight"
         speed_sq = vn * vn + ve * ve + vd * vd
-        if not speed_sq <= p.max_speed_m_s ** 2:
+        if not speed_sq <= self._speed_sq:
             return f"speed {math.sqrt(speed_sq):.3g} m/s above {p.max_speed_m_s:g} m/s"
         if self._last is not None:
             last_s, last_n, last_e, last_d = self._last
             dn, de, dd = north - last_n, east - last_e, down - last_d
-            reach = p.max_speed_m_s * max(0.0, t_s - last_s) + p.jump_margin_m
+            dt = t_s - last_s
+            reach = p.max_speed_m_s * (dt if dt > 0.0 else 0.0) + p.jump_margin_m
             if dn * dn + de * de + dd * dd > reach * reach:
                 return (f"position jumped {math.sqrt(dn * dn + de * de + dd * dd):.3g} m in "
                         f"{t_s - last_s:.3g} s")
