@@ -19,7 +19,7 @@ demo: venv
 	$(BIN)/simbridge fly --out flight-demo
 
 lint: venv
-	$(BIN)/ruff check companion simbridge tools tests
+	$(BIN)/ruff check companion simbridge redline_mavlink tools tests
 	$(BIN)/mypy
 
 test: lint

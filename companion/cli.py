@@ -25,8 +25,8 @@ from typing import TYPE_CHECKING
 
 from companion import __version__
 from companion.adapters.connection import ConnectionStringError, openable_connection
-from companion.adapters.signing import KEY_ENV, SigningKeyError, read_signing_key
 from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, preset_params
+from redline_mavlink.signing import KEY_ENV, SigningKeyError, read_signing_key
 
 if TYPE_CHECKING:
     from companion.core.params import PilotParams

@@ -1,7 +1,7 @@
 """The house rules (docs/design.md), read from the source: no import cycle, no module over 400
 lines, companion never imports simbridge, inside simbridge only the harness imports companion,
-the lockstep runner reaches nothing of companion, and no class is split across modules by
-inheritance.
+the lockstep runner reaches nothing of companion, redline_mavlink (what both share) imports
+neither, and no class is split across modules by inheritance.
 
 Every module of companion/ and simbridge/ is parsed with ast. An import anywhere in a module
 counts (module level, inside functions, under ``if TYPE_CHECKING:``): each ties the modules
@@ -20,7 +20,7 @@ from pathlib import Path
 import pytest
 
 REPO = Path(__file__).resolve().parents[1]
-PACKAGES = ("companion", "simbridge")
+PACKAGES = ("companion", "simbridge", "redline_mavlink")
 MAX_LINES = 400
 
 Graph = dict[str, set[str]]
@@ -182,6 +182,12 @@ def test_no_module_over_400_lines() -> None:
 def test_companion_never_imports_simbridge() -> None:
     wrong = {m: sorted(t for t in GRAPH[m] if _in(t, "simbridge"))
              for m in GRAPH if _in(m, "companion")}
+    assert not {m: t for m, t in wrong.items() if t}
+
+
+def test_the_shared_mavlink_package_imports_neither_side() -> None:
+    wrong = {m: sorted(t for t in GRAPH[m] if _in(t, "companion") or _in(t, "simbridge"))
+             for m in GRAPH if _in(m, "redline_mavlink")}
     assert not {m: t for m, t in wrong.items() if t}
 
 

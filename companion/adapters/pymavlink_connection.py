@@ -34,7 +34,6 @@ from companion.adapters.connection import (
     openable_connection,
 )
 from companion.adapters.mavlink_names import mode_name
-from companion.adapters.signing import advance_timestamp, refusal, signing_timestamp
 from companion.adapters.vehicle_link import (
     HEARTBEAT_TIMEOUT_S,
     AutopilotKind,
@@ -45,6 +44,7 @@ from companion.adapters.vehicle_link import (
 )
 from companion.adapters.vehicle_state import LANDED_ON_GROUND, VehicleState
 from companion.clock import Clock
+from redline_mavlink.signing import advance_timestamp, refusal, signing_timestamp
 
 log = logging.getLogger(__name__)
 

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
-from simbridge.mavlink.signing import KEY_ENV, SigningKeyError, read_signing_key
+from redline_mavlink.signing import KEY_ENV, SigningKeyError, read_signing_key
 from simbridge.realtime.video import MjpegServer
 from simbridge.sensors.camera import RenderError
 from simbridge.world.track import Track, random_track, resolve_track

@@ -42,7 +42,7 @@ from typing import Any
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.mavlink.signing import advance_timestamp, refusal, signing_timestamp
+from redline_mavlink.signing import advance_timestamp, refusal, signing_timestamp
 
 log = logging.getLogger(__name__)
 

@@ -11,15 +11,13 @@ from types import ModuleType
 import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
-import companion.adapters.signing as companion_signing
-import simbridge.mavlink.signing as simbridge_signing
+import redline_mavlink.signing as signing_module
 from companion.adapters.pymavlink_connection import PymavlinkConnection, PymavlinkParams
 from companion.cli import main
 from tests.support.clock import SteppedClock
 
 KEY = bytes(range(1, 33))
-TWINS = pytest.mark.parametrize("signing", [companion_signing, simbridge_signing],
-                                ids=["companion", "simbridge"])
+TWINS = pytest.mark.parametrize("signing", [signing_module], ids=["redline_mavlink"])
 
 
 def _file(tmp_path: Path, content: bytes) -> str:
@@ -89,7 +87,7 @@ def _receiver() -> mav.MAVLink:
     receiver = mav.MAVLink(None)
     receiver.robust_parsing = True
     receiver.signing.secret_key = KEY
-    receiver.signing.timestamp = companion_signing.signing_timestamp(time.time())
+    receiver.signing.timestamp = signing_module.signing_timestamp(time.time())
     return receiver
 
 
@@ -100,20 +98,20 @@ def _heartbeat(sender: mav.MAVLink) -> bytes:
 def test_a_stream_two_minutes_behind_is_refused_until_its_timestamp_follows_the_clock() -> None:
     """Why every send advances the timestamp: pymavlink's +1 per packet lags the wall clock,
     and a receiver refuses a new stream a minute behind its own time."""
-    assert companion_signing.signing_timestamp(1420070400 + 1.5) == 150_000
-    sender = _sender(companion_signing.signing_timestamp(time.time() - 120))
+    assert signing_module.signing_timestamp(1420070400 + 1.5) == 150_000
+    sender = _sender(signing_module.signing_timestamp(time.time() - 120))
     receiver = _receiver()
     assert [m.get_type() for m in receiver.parse_buffer(_heartbeat(sender)) or []] == ["BAD_DATA"]
-    companion_signing.advance_timestamp(sender)
+    signing_module.advance_timestamp(sender)
     assert [m.get_type() for m in receiver.parse_buffer(_heartbeat(sender)) or []] == ["HEARTBEAT"]
     sender.signing.timestamp = ahead = sender.signing.timestamp + 10**9
-    companion_signing.advance_timestamp(sender)
+    signing_module.advance_timestamp(sender)
     assert sender.signing.timestamp == ahead  # never back
 
 
 def test_refused_packets_are_named_by_kind_and_sender_other_bad_data_is_not() -> None:
     receiver = _receiver()
-    now = companion_signing.signing_timestamp(time.time())
+    now = signing_module.signing_timestamp(time.time())
     wrong = _sender(now)
     wrong.signing.secret_key = bytes(reversed(KEY))
     unsigned = bytes(mav.MAVLink_command_long_message(1, 1, 400, 0, 1, 0, 0, 0, 0, 0, 0)
@@ -121,7 +119,7 @@ def test_refused_packets_are_named_by_kind_and_sender_other_bad_data_is_not() ->
     corrupt = bytearray(_heartbeat(_sender(now + 1)))
     corrupt[12] ^= 0xFF
     msgs = receiver.parse_buffer(unsigned + _heartbeat(wrong) + bytes(corrupt)) or []
-    assert [companion_signing.refusal(m) for m in msgs] == [
+    assert [signing_module.refusal(m) for m in msgs] == [
         "unsigned COMMAND_LONG from 9/191", "wrongly signed HEARTBEAT from 1/1", None]
 
 

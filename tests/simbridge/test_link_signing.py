@@ -11,8 +11,8 @@ import time
 import pytest
 from pymavlink.dialects.v20 import all as mav
 
+from redline_mavlink.signing import signing_timestamp
 from simbridge.mavlink.link import MavlinkLink
-from simbridge.mavlink.signing import signing_timestamp
 from tests.support.ports import free_port
 
 KEY = bytes(range(1, 33))

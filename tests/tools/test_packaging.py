@@ -50,7 +50,8 @@ def test_the_commands_are_installed_and_load() -> None:
 def test_every_package_folder_is_packaged() -> None:
     config = _pyproject()["tool"]["setuptools"]
     mapped = {folder: name for name, folder in config["package-dir"].items()}
-    folders = {p.parent.relative_to(REPO) for top in ("companion", "simbridge", "tools")
+    folders = {p.parent.relative_to(REPO)
+               for top in ("companion", "simbridge", "redline_mavlink", "tools")
                for p in (REPO / top).rglob("*") if p.is_file() and "__pycache__" not in p.parts}
     names = set()
     for folder in folders:

@@ -1,5 +1,5 @@
-"""MAVLink 2 signing of the pymavlink driver (docs/mavlink.md, Signing): the 32-byte secret key
-and the signing timestamp.
+"""MAVLink 2 signing, for the companion's pymavlink link and simbridge's links alike
+(docs/mavlink.md, Signing): the 32-byte secret key and the signing timestamp.
 
 The key comes from ``--signing-key FILE`` or ``$REDLINE_SIGNING_KEY`` (a file, or the key as 64
 hex digits). A file holds exactly 32 raw bytes, or 64 hex digits (whitespace around them is
@@ -7,8 +7,6 @@ allowed); an all-zero key is refused (SETUP_SIGNING uses it to switch signing of
 count 10 us since 2015-01-01 UTC, start at the wall clock and never go back: a receiver rejects a
 new stream more than a minute behind its own time, so a link sending only pymavlink's +1 per
 packet falls behind a peer started a minute later.
-
-simbridge/mavlink/signing.py is its twin (the companion may not import simbridge).
 """
 
 from __future__ import annotations
@@ -19,7 +17,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from pymavlink.dialects.v20.ardupilotmega import mavlink_map
+from pymavlink.dialects.v20.all import mavlink_map
 
 KEY_ENV = "REDLINE_SIGNING_KEY"
 KEY_BYTES = 32  # MAVLink 2 signing: a 32-byte secret

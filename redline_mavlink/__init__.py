@@ -1,0 +1,2 @@
+"""MAVLink pieces the companion and the simulator both need and may not take from each other
+(docs/design.md, "Dependency rules"): MAVLink 2 signing. It imports neither package."""
