@@ -273,6 +273,8 @@ class Autopilot:
 
     def ground_truth(self) -> VehicleTelemetry:
         """The same snapshot from the true state (for the camera, metrics and tests)."""
+        if self._truth_cache is None and not self._estimator.noise.enabled:
+            self._truth_cache = self.telemetry()  # the estimate is the truth, copied each step
         if self._truth_cache is None:
             v = self.vehicle
             self._truth_cache = self._snapshot(
