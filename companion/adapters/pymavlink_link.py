@@ -68,6 +68,8 @@ POSITION_YAW_MASK = 0x09F8  # docs/mavlink.md: position + yaw, what MAVSDK sends
 _PX4_OFFBOARD = 6  # PX4 main mode
 _PX4_SUB_LOITER, _PX4_SUB_LAND = 3, 6
 _AP_GUIDED, _AP_LOITER, _AP_LAND = 4, 5, 9
+_LANDED_IN_AIR, _LANDED_TAKEOFF = 2, 3  # MAV_LANDED_STATE (docs/mavlink.md)
+_ACCEPTED: int = MAV.MAV_RESULT_ACCEPTED
 
 
 class PymavlinkLink(VehicleLink):
@@ -93,8 +95,14 @@ class PymavlinkLink(VehicleLink):
     # -- commands ---------------------------------------------------------------------------
 
     def _command(self, command: int, *params: float, compid: int | None = None,
-                 wait: bool = True, check: bool = True) -> int | None:
-        """COMMAND_LONG with ACK wait and resends; the MAV_RESULT, or None without an ACK."""
+                 wait: bool = True, check: bool = True,
+                 done: Callable[[], bool] | None = None) -> int | None:
+        """COMMAND_LONG with ACK wait and resends; the MAV_RESULT, or None without an ACK.
+
+        ``done`` (called under the connection's lock) says whether the vehicle's state already
+        shows the command carried out. On a lossy link the first ACK can be lost: then a
+        vehicle showing it done counts as ACCEPTED, even when a resend is refused for it
+        (a second NAV_TAKEOFF: "already flying")."""
         mavlink = self._mavlink
         padded = [*params, *([0.0] * (7 - len(params)))]
         target = mavlink.compid if compid is None else compid
@@ -121,14 +129,28 @@ class PymavlinkLink(VehicleLink):
                         continue
                 if ack.result == MAV.MAV_RESULT_ACCEPTED or not check:
                     return ack.result
+                if attempt > 0 and self._shows_done(command, done):
+                    return _ACCEPTED
                 self._clock.sleep(0.1)  # the STATUSTEXT explaining a refusal may trail the ACK
                 raise CommandRefused(command_name(command), result_name(ack.result),
                                      self._text_since(sent_s))
+        if self._shows_done(command, done):
+            return _ACCEPTED
         if check:
             raise CommandRefused(command_name(command),
                                  f"no COMMAND_ACK after {self.params.command_retries + 1} tries"
                                  + mavlink.signing_hint, self._text_since(sent_s))
         return None
+
+    def _shows_done(self, command: int, done: Callable[[], bool] | None) -> bool:
+        if done is None:
+            return False
+        with self._mavlink.cond:
+            if not done():
+                return False
+        log.info("%s: its ACK was lost, but the vehicle shows it carried out",
+                 command_name(command))
+        return True
 
     def _text_since(self, t_s: float) -> str | None:
         with self._mavlink.cond:
@@ -137,11 +159,6 @@ class PymavlinkLink(VehicleLink):
     def _set_mode(self, main_or_mode: int, sub: int = 0, *, what: str,
                   error: type[CommandRefused] = CommandRefused) -> None:
         """DO_SET_MODE (custom mode) and wait for the heartbeat to show it."""
-        try:
-            self._command(MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
-                          main_or_mode, sub)
-        except CommandRefused as exc:
-            raise error(f"DO_SET_MODE {what}", exc.result, exc.statustext) from None
         mavlink = self._mavlink
         px4 = mavlink.kind is AutopilotKind.PX4
 
@@ -150,6 +167,12 @@ class PymavlinkLink(VehicleLink):
             if px4:
                 return (mode >> 16) & 0xFF == main_or_mode and (sub == 0 or mode >> 24 == sub)
             return mode == main_or_mode
+
+        try:
+            self._command(MAV.MAV_CMD_DO_SET_MODE, MAV.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED,
+                          main_or_mode, sub, done=shown)
+        except CommandRefused as exc:
+            raise error(f"DO_SET_MODE {what}", exc.result, exc.statustext) from None
 
         with mavlink.cond:
             ok = mavlink.cond.wait_for(shown, timeout=self.params.mode_confirm_s)
@@ -210,7 +233,7 @@ class PymavlinkLink(VehicleLink):
         mavlink = self._mavlink
         if mavlink.kind is AutopilotKind.ARDUPILOT and mavlink.custom_mode != _AP_GUIDED:
             self._set_mode(_AP_GUIDED, what="GUIDED")  # ArduPilot takes off only in GUIDED
-        self._command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1)
+        self._command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1, done=lambda: mavlink.armed)
         with mavlink.cond:
             ok = mavlink.cond.wait_for(lambda: mavlink.armed,
                                        timeout=self.params.mode_confirm_s)
@@ -221,12 +244,17 @@ class PymavlinkLink(VehicleLink):
         log.info("armed")
 
     def takeoff(self, altitude_m: float) -> None:
+        vehicle = self._mavlink.vehicle
+
+        def climbing() -> bool:  # the autopilot's land detector says it is taking off or up
+            return vehicle.landed_state in (_LANDED_IN_AIR, _LANDED_TAKEOFF)
+
         if self._mavlink.kind is AutopilotKind.PX4:
             self._set_param("MIS_TAKEOFF_ALT", altitude_m)
             nan = math.nan
-            self._command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan)
+            self._command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, nan, nan, nan, nan, done=climbing)
         else:
-            self._command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m)
+            self._command(MAV.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, altitude_m, done=climbing)
         log.info("taking off to %.2f m", altitude_m)
 
     def _set_param(self, name: str, value: float) -> None:

@@ -3,6 +3,7 @@
 
 from __future__ import annotations
 
+import logging
 import math
 import socket
 import time
@@ -102,6 +103,29 @@ def test_an_unanswered_command_is_resent_then_reported(px4: tuple[FakeVehicle, P
     arms = [m for m in vehicle.of_type("COMMAND_LONG")
             if m.command == M.MAV_CMD_COMPONENT_ARM_DISARM]
     assert [m.confirmation for m in arms] == [0, 1, 2, 3]
+
+
+@pytest.mark.realtime
+def test_commands_whose_ack_is_lost_count_when_the_vehicle_shows_them_done(
+        px4: tuple[FakeVehicle, PymavlinkLink], caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.INFO, logger="companion")
+    vehicle, link = px4
+    vehicle.unacked = {M.MAV_CMD_COMPONENT_ARM_DISARM, M.MAV_CMD_DO_SET_MODE}
+    link.connect(2.0)
+    link.arm()  # the heartbeat shows it armed
+    link.hold()  # and in the new mode
+    assert link.armed and link.flight_mode == "AUTO.LOITER"
+    assert caplog.text.count("its ACK was lost, but the vehicle shows it carried out") == 2
+
+
+@pytest.mark.realtime
+def test_a_lost_ack_of_a_command_with_no_visible_effect_is_still_refused(
+        px4: tuple[FakeVehicle, PymavlinkLink]) -> None:
+    vehicle, link = px4
+    vehicle.unacked = {M.MAV_CMD_COMPONENT_ARM_DISARM}
+    link.connect(2.0)
+    with pytest.raises(CommandRefused, match="no COMMAND_ACK after"):
+        link.disarm()  # nothing to see: the fake never shows a disarm
 
 
 @pytest.mark.realtime

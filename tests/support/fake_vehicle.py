@@ -31,7 +31,8 @@ class FakeVehicle:
     """Sends to the driver's udpin port like PX4 SITL's offboard link; answers commands.
 
     ``acks`` maps a command to the MAV_RESULT to answer (None: never answer); unlisted commands
-    are ACCEPTED. ``texts`` maps a command to a STATUSTEXT sent with its ACK. ``position`` (north,
+    are ACCEPTED. ``texts`` maps a command to a STATUSTEXT sent with its ACK; a command in
+    ``unacked`` is carried out but its ACK is lost. ``position`` (north,
     east, down, and their velocities) and ``yaw`` are what it reports; a test may make them NaN.
     """
 
@@ -48,6 +49,7 @@ class FakeVehicle:
         self.base_mode = M.MAV_MODE_FLAG_CUSTOM_MODE_ENABLED
         self.acks: dict[int, int | None] = {}
         self.texts: dict[int, str] = {}
+        self.unacked: set[int] = set()  # commands carried out whose ACK is lost
         self.received: list[Any] = []
         self.heartbeat = True
         self.silent = False  # sends nothing at all
@@ -110,8 +112,9 @@ class FakeVehicle:
             for seq, chunk in enumerate(chunks):
                 self.mav.send(self.mav.statustext_encode(4, chunk.encode(), 7 if len(chunks) > 1
                                                          else 0, seq))
-        self.mav.send(self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(),
-                                                  msg.get_srcComponent()))
+        if cmd not in self.unacked:
+            self.mav.send(self.mav.command_ack_encode(cmd, result, 0, 0, msg.get_srcSystem(),
+                                                      msg.get_srcComponent()))
         if result == M.MAV_RESULT_ACCEPTED:
             if cmd == M.MAV_CMD_COMPONENT_ARM_DISARM:
                 self.base_mode |= M.MAV_MODE_FLAG_SAFETY_ARMED if msg.param1 else 0
