@@ -26,7 +26,7 @@ from typing import TYPE_CHECKING
 from companion import __version__
 from companion.adapters.connection import ConnectionStringError, openable_connection
 from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, preset_params
-from redline_mavlink.signing import KEY_ENV, SigningKeyError, read_signing_key
+from redline_mavlink.signing import KEY_ENV, signing_key_arg
 
 if TYPE_CHECKING:
     from companion.core.params import PilotParams
@@ -67,14 +67,6 @@ def _connection(text: str) -> str:
     return text
 
 
-def _signing_key(text: str) -> bytes:
-    """An argparse type: the MAVLink 2 signing key of a key file (or of $REDLINE_SIGNING_KEY)."""
-    try:
-        return read_signing_key(text)
-    except SigningKeyError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
-
-
 def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--connect", type=_connection, default=DEFAULT_CONNECT, metavar="CONN",
                    help="MAVLink connection string of the autopilot (pymavlink forms; see below)")
@@ -103,7 +95,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
                    help="wait this long for the autopilot's heartbeat")
     # A string default goes through the type too: $REDLINE_SIGNING_KEY is checked like the
     # option; "%(default).0s" keeps it out of the help.
-    p.add_argument("--signing-key", type=_signing_key, default=os.environ.get(KEY_ENV) or None,
+    p.add_argument("--signing-key", type=signing_key_arg, default=os.environ.get(KEY_ENV) or None,
                    metavar="FILE",
                    help="sign every MAVLink 2 packet with the 32-byte secret in FILE (exactly 32 "
                         "raw bytes, or 64 hex digits, e.g. from `openssl rand -hex 32`) and "

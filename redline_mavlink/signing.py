@@ -11,6 +11,7 @@ packet falls behind a peer started a minute later.
 
 from __future__ import annotations
 
+import argparse
 import os
 import string
 import time
@@ -90,3 +91,11 @@ def refusal(msg: Any) -> str | None:
     kind = getattr(mavlink_map.get(msg_id), "msgname", f"message {msg_id}")
     signed = "wrongly signed" if v2 and data[2] & 1 else "unsigned"
     return f"{signed} {kind} from {sysid}/{compid}"
+
+
+def signing_key_arg(text: str) -> bytes:
+    """An argparse type: the key of :func:`read_signing_key` (a usage error otherwise)."""
+    try:
+        return read_signing_key(text)
+    except SigningKeyError as exc:
+        raise argparse.ArgumentTypeError(str(exc)) from None

@@ -17,7 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
-from redline_mavlink.signing import KEY_ENV, SigningKeyError, read_signing_key
+from redline_mavlink.signing import KEY_ENV, signing_key_arg
 from simbridge.realtime.video import MjpegServer
 from simbridge.sensors.camera import RenderError
 from simbridge.world.track import Track, random_track, resolve_track
@@ -74,14 +74,6 @@ def connection_arg(text: str) -> str:
         if not lowest <= port <= 65535:
             raise argparse.ArgumentTypeError(f"{text!r}: port {port} is not in {lowest}..65535")
     return text
-
-
-def signing_key_arg(text: str) -> bytes:
-    """An argparse type: the MAVLink 2 signing key of a key file (or of $REDLINE_SIGNING_KEY)."""
-    try:
-        return read_signing_key(text)
-    except SigningKeyError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from None
 
 
 def add_signing_argument(group: ArgumentGroup, refused: str) -> None:
