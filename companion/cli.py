@@ -26,6 +26,7 @@ from typing import TYPE_CHECKING
 from companion import __version__
 from companion.adapters.connection import ConnectionStringError, openable_connection
 from companion.core.params import DEFAULT_PRESET, PRESETS, ParamError, preset_params
+from redline_mavlink.hosts import listens_everywhere, wildcard_warning
 from redline_mavlink.signing import KEY_ENV, signing_key_arg
 
 if TYPE_CHECKING:
@@ -33,11 +34,12 @@ if TYPE_CHECKING:
     from companion.flightlog import FlightRecorder, TlogWriter
     from companion.runtime.params import RuntimeParams
 
-DEFAULT_CONNECT = "udpin:0.0.0.0:14540"  # where PX4 SITL's (and simbridge's) offboard link sends
+DEFAULT_CONNECT = "udpin:127.0.0.1:14540"  # where PX4 SITL's (and simbridge's) offboard link sends
 
 _RUN_EPILOG = """\
 connections (--connect):
-  udpin:0.0.0.0:14540      PX4 SITL or simbridge (PX4 persona): listen where PX4 sends
+  udpin:127.0.0.1:14540    PX4 SITL or simbridge (PX4 persona): listen where PX4 sends
+  udpin:0.0.0.0:14540      the same from another machine (every interface: warns)
   tcp:127.0.0.1:5760       ArduPilot SITL or simbridge --persona ardupilot (SERIAL0)
   /dev/ttyAMA0,921600      a flight controller's TELEM port (serial device,baud)
   udpout:H:P, tcpin:H:P    the other pymavlink forms; MAVSDK URLs (udpin://...) with mavsdk
@@ -185,6 +187,8 @@ def _run(args: argparse.Namespace) -> int:
     except FlightLogError as exc:
         print(f"companion: error: {exc}", file=sys.stderr)
         return int(ExitCode.USAGE)
+    if listens_everywhere(args.connect.replace("://", ":")):
+        logging.getLogger("companion").warning("%s", wildcard_warning(f"--connect {args.connect}"))
     link = make_link(args.driver, args.connect, clock=clock,
                      packet_sink=tlog.write_packet if tlog is not None else None,
                      signing_key=args.signing_key)

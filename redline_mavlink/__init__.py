@@ -1,2 +1,3 @@
 """MAVLink pieces the companion and the simulator both need and may not take from each other
-(docs/design.md, "Dependency rules"): MAVLink 2 signing. It imports neither package."""
+(docs/design.md, "Dependency rules"): MAVLink 2 signing and which listening addresses are
+wildcards. It imports neither package."""

@@ -16,7 +16,7 @@ from pathlib import Path
 
 NETWORK_KINDS = ("udpin", "udpout", "udp", "tcp", "tcpin")
 DEFAULT_BAUD = 57600  # pymavlink's and MAVSDK's default for a serial port
-FORMS = ("udpin:H:P (e.g. udpin:0.0.0.0:14540), udpout:H:P, tcp:H:P (e.g. tcp:127.0.0.1:5760), "
+FORMS = ("udpin:H:P (e.g. udpin:127.0.0.1:14540), udpout:H:P, tcp:H:P (e.g. tcp:127.0.0.1:5760), "
          "tcpin:H:P, a serial device such as /dev/ttyAMA0,921600, or a MAVSDK URL such as "
          "udpin://0.0.0.0:14540")
 

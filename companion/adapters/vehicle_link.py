@@ -65,7 +65,7 @@ class NoHeartbeat(LinkError):  # noqa: N818 (the contract's names)
         self.connection = connection
         self.waited_s = waited_s
         super().__init__(
-            f"no autopilot heartbeat on {connection!r} within {waited_s:.0f} s; {hint}"
+            f"no autopilot heartbeat on {connection!r} within {waited_s:g} s; {hint}"
         )
 
 

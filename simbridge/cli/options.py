@@ -17,6 +17,7 @@ from collections.abc import Iterator
 from contextlib import contextmanager
 from types import FrameType
 
+from redline_mavlink.hosts import is_wildcard, wildcard_warning
 from redline_mavlink.signing import KEY_ENV, signing_key_arg
 from simbridge.realtime.video import MjpegServer
 from simbridge.sensors.camera import RenderError
@@ -133,7 +134,9 @@ def add_video_arguments(group: ArgumentGroup) -> None:
 def open_video(args: argparse.Namespace) -> MjpegServer:
     """The MJPEG server of --bind/--video-port, its URL naming --video-host."""
     video = MjpegServer(args.bind, args.video_port, public_host=args.video_host)
-    if args.video_host is None and args.bind in ("", "0.0.0.0", "::"):
+    if is_wildcard(args.bind):
+        log.warning("%s", wildcard_warning(f"the video server {video.stream_url}"))
+    if args.video_host is None and is_wildcard(args.bind):
         log.warning("video served on all interfaces but advertised as %s; clients on other "
                     "machines need --video-host THIS_MACHINES_ADDRESS", video.stream_url)
     return video

@@ -1,7 +1,7 @@
 """``simbridge serve``: the simulated vehicle in real time, as a PX4 or ArduPilot autopilot.
 
 PX4 persona (default): sends to the offboard-API port 127.0.0.1:14540 (MAVSDK's and the
-companion's ``udpin://0.0.0.0:14540``) and to a ground station on 127.0.0.1:14550 (QGC, MAVProxy
+companion's ``udpin:127.0.0.1:14540``) and to a ground station on 127.0.0.1:14550 (QGC, MAVProxy
 ``--master udpin:0.0.0.0:14550``). ArduPilot persona: serves tcp 127.0.0.1:5760 like ArduPilot
 SITL's SERIAL0. The camera is an MJPEG stream at ``http://127.0.0.1:PORT/stream.mjpg``,
 advertised by a MAVLink camera component (compid 100). Ctrl-C or SIGTERM stops it cleanly.

@@ -13,6 +13,7 @@ import contextlib
 import logging
 import socket
 
+from redline_mavlink.hosts import listens_everywhere, wildcard_warning
 from simbridge.faults.framing import MavlinkFramer
 
 log = logging.getLogger(__name__)
@@ -21,7 +22,6 @@ KINDS = ("udpin", "udpout", "tcpin", "tcp")
 _RECV_CHUNK = 65536  # bytes per read; a UDP datagram fits
 _TCP_SEND_TIMEOUT_S = 0.5  # ours: a TCP peer that reads nothing for this long is dropped
 _TCP_RETRY_S = 0.5  # ours: pause between connection attempts of a tcp: end
-_WILDCARDS = ("", "0.0.0.0", "::")
 
 
 class EndpointError(RuntimeError):
@@ -49,9 +49,8 @@ class Endpoint:
             raise EndpointError(f"cannot open {conn!r}: {exc.strerror or exc}") from exc
 
     def _open(self) -> socket.socket | None:
-        if self.kind in ("udpin", "tcpin") and self.address[0] in _WILDCARDS:
-            log.warning("%s listens on every interface: anyone on the network can reach it",
-                        self.name)
+        if listens_everywhere(self.name):
+            log.warning("%s", wildcard_warning(self.name))
         if self.kind == "tcp":
             return None
         if self.kind == "tcpin":

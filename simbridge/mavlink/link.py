@@ -42,6 +42,7 @@ from typing import Any
 from pymavlink import mavutil
 from pymavlink.dialects.v20 import all as mavlink2
 
+from redline_mavlink.hosts import listens_everywhere, wildcard_warning
 from redline_mavlink.signing import advance_timestamp, refusal, signing_timestamp
 
 log = logging.getLogger(__name__)
@@ -95,6 +96,8 @@ class MavlinkLink:
         self._lock = threading.Lock()
         self._seq: dict[int, int] = {}
         udpout = conn.startswith("udpout:")
+        if listens_everywhere(conn):
+            log.warning("%s", wildcard_warning(f"MAVLink link {conn}"))
         try:
             self._conn: Any = mavutil.mavlink_connection(
                 conn, source_system=sysid, source_component=1, input=not udpout

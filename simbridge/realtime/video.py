@@ -25,6 +25,8 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from redline_mavlink.hosts import is_wildcard
+
 log = logging.getLogger(__name__)
 
 BOUNDARY = "frame"
@@ -181,7 +183,7 @@ class MjpegServer:
         self._seq = 0
         self._thread: threading.Thread | None = None
         if public_host is None:
-            public_host = "127.0.0.1" if host in ("", "0.0.0.0", "::") else host
+            public_host = "127.0.0.1" if is_wildcard(host) else host
         self.host = public_host
 
     @property
