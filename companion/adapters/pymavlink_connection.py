@@ -68,13 +68,19 @@ class PymavlinkParams:
     position_rate_hz: float = 50.0  # ours: 10 position samples per 5 Hz frame
     attitude_rate_hz: float = 50.0  # ours
     extended_state_rate_hz: float = 5.0  # PX4's default for EXTENDED_SYS_STATE
-    mode_confirm_s: float = 3.0  # MAVSDK gives the heartbeat 3 s to show a new mode
+    # a new mode or arming state is refused once this many heartbeats after the command's ACK
+    # show otherwise (MAVSDK gives it 3 s: three 1 Hz heartbeats), or after mode_confirm_max_s
+    # with fewer (ours: 3 of 10 heartbeats reach us through 30 % loss but for odds of 0.2 %)
+    mode_confirm_heartbeats: int = 3
+    mode_confirm_max_s: float = 10.0
     source_system: int = 1  # replaced by the vehicle's own sysid once it is heard
     ardupilot_home_wait_s: float = 3.0  # ours: ArduPilot often has no home before arming
 
     def __post_init__(self) -> None:
         if self.ack_timeout_s <= 0 or self.command_retries < 0:
             raise ValueError("ack_timeout_s must be > 0 and command_retries >= 0")
+        if self.mode_confirm_heartbeats < 1 or self.mode_confirm_max_s <= 0:
+            raise ValueError("mode_confirm_heartbeats must be >= 1 and mode_confirm_max_s > 0")
         if min(self.position_rate_hz, self.attitude_rate_hz, self.extended_state_rate_hz) <= 0:
             raise ValueError("stream rates must be > 0")
 
@@ -160,6 +166,7 @@ class PymavlinkConnection:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.kind: AutopilotKind | None = None  # set by the vehicle's first HEARTBEAT
+        self.heartbeats = 0  # the vehicle's heartbeats so far
         self.sysid = 0
         self.compid = 0
         self.base_mode = 0
@@ -375,6 +382,7 @@ class PymavlinkConnection:
             return
         self.base_mode, self.custom_mode = int(msg.base_mode), int(msg.custom_mode)
         self.system_status = int(msg.system_status)
+        self.heartbeats += 1
         self.cond.notify_all()
 
     def send(self, msg: Any) -> None:

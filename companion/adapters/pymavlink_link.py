@@ -174,13 +174,22 @@ class PymavlinkLink(VehicleLink):
         except CommandRefused as exc:
             raise error(f"DO_SET_MODE {what}", exc.result, exc.statustext) from None
 
-        with mavlink.cond:
-            ok = mavlink.cond.wait_for(shown, timeout=self.params.mode_confirm_s)
-            now_mode = self.flight_mode
-        if not ok:
-            raise error(f"DO_SET_MODE {what}", f"accepted, but the heartbeat still shows "
-                        f"{now_mode} after {self.params.mode_confirm_s:.0f} s")
+        if not self._heartbeat_shows(shown):
+            raise error(f"DO_SET_MODE {what}",
+                        f"accepted, but the heartbeat still shows {self.flight_mode}")
         log.info("mode %s", what)
+
+    def _heartbeat_shows(self, shown: Callable[[], bool]) -> bool:
+        """Wait for the vehicle's heartbeat to show what ``shown`` tests; False once
+        ``mode_confirm_heartbeats`` heartbeats have come without it, or after
+        ``mode_confirm_max_s`` (a lossy link may carry none for seconds)."""
+        mavlink, params = self._mavlink, self.params
+        with mavlink.cond:
+            first = mavlink.heartbeats
+            mavlink.cond.wait_for(
+                lambda: shown() or mavlink.heartbeats - first >= params.mode_confirm_heartbeats,
+                timeout=params.mode_confirm_max_s)
+            return shown()
 
     def _request_streams(self) -> None:
         params = self.params
@@ -234,10 +243,7 @@ class PymavlinkLink(VehicleLink):
         if mavlink.kind is AutopilotKind.ARDUPILOT and mavlink.custom_mode != _AP_GUIDED:
             self._set_mode(_AP_GUIDED, what="GUIDED")  # ArduPilot takes off only in GUIDED
         self._command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1, done=lambda: mavlink.armed)
-        with mavlink.cond:
-            ok = mavlink.cond.wait_for(lambda: mavlink.armed,
-                                       timeout=self.params.mode_confirm_s)
-        if not ok:
+        if not self._heartbeat_shows(lambda: mavlink.armed):
             raise CommandRefused("COMPONENT_ARM_DISARM", "accepted, but the heartbeat never "
                                  "showed the vehicle armed",
                                  self._text_since(self._clock.now() - 3))

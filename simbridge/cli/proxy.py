@@ -22,12 +22,12 @@ from __future__ import annotations
 import argparse
 import logging
 import threading
-from collections.abc import Callable
 from contextlib import ExitStack, closing
 
+from simbridge.cli.link_fault_options import add_link_fault_arguments, link_faults_from
 from simbridge.cli.options import add_duration_argument, connection_arg, stop_on_signals
 from simbridge.faults.endpoints import KINDS, Endpoint, EndpointError
-from simbridge.faults.link_faults import LinkFaults, LinkFaultsError, Outage
+from simbridge.faults.link_faults import LinkFaultsError
 from simbridge.faults.relay import Relay
 
 log = logging.getLogger(__name__)
@@ -42,32 +42,6 @@ def endpoint_arg(text: str) -> str:
     return conn
 
 
-def _fault_arg(name: str) -> Callable[[str], float]:
-    """An argparse type for the LinkFaults field ``name``, checked as LinkFaults checks it."""
-    def parse(text: str) -> float:
-        try:
-            value = float(text)
-            LinkFaults(**{name: value})  # type: ignore[arg-type]
-        except (ValueError, LinkFaultsError) as exc:
-            raise argparse.ArgumentTypeError(str(exc)) from exc
-        return value
-    parse.__name__ = name  # argparse names the type in "invalid <name> value"
-    return parse
-
-
-def outage_arg(text: str) -> Outage:
-    """An argparse type: ``START:DURATION`` in seconds from the proxy's start."""
-    try:
-        start, duration = (float(v) for v in text.split(":"))
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(
-            f"{text!r} is not START:DURATION in seconds, e.g. 12:3") from exc
-    try:
-        return Outage(start, duration)
-    except LinkFaultsError as exc:
-        raise argparse.ArgumentTypeError(f"{text!r}: {exc}") from exc
-
-
 def add_proxy_arguments(parser: argparse.ArgumentParser) -> None:
     """The options of ``simbridge proxy``."""
     parser.add_argument("--between", nargs=2, metavar=("A", "B"), type=endpoint_arg,
@@ -76,35 +50,10 @@ def add_proxy_arguments(parser: argparse.ArgumentParser) -> None:
                         "(udpin listens and answers the last sender, udpout sends there, tcpin "
                         "serves one client at a time, tcp connects and reconnects)%(default).0s")
     g = parser.add_argument_group("faults (each direction on its own; default: none)")
-    g.add_argument("--loss", metavar="PCT", type=_fault_arg("loss_pct"), default=0.0,
-                   help="share of packets lost, 0..100")
-    g.add_argument("--burst", metavar="PACKETS", type=_fault_arg("burst_packets"), default=None,
-                   help="mean length of a loss burst, >= 1 (Gilbert model; default: every "
-                   "packet lost independently)%(default).0s")
-    g.add_argument("--delay", metavar="MS", type=_fault_arg("delay_ms"), default=0.0,
-                   help="one-way delay, milliseconds")
-    g.add_argument("--jitter", metavar="MS", type=_fault_arg("jitter_ms"), default=0.0,
-                   help="delay spread: uniform in delay +- jitter (order kept)")
-    g.add_argument("--duplicate", metavar="PCT", type=_fault_arg("duplicate_pct"), default=0.0,
-                   help="share of packets delivered twice")
-    g.add_argument("--reorder", metavar="PCT", type=_fault_arg("reorder_pct"), default=0.0,
-                   help="share of packets delivered after the next one")
-    g.add_argument("--corrupt", metavar="PCT", type=_fault_arg("corrupt_pct"), default=0.0,
-                   help="share of packets with one byte flipped (their CRC fails)")
-    g.add_argument("--outage", metavar="START:S", type=outage_arg, action="append", default=[],
-                   help="no traffic either way for S seconds from START seconds after the "
-                   "proxy starts; repeatable%(default).0s")
+    add_link_fault_arguments(g, "", "the proxy starts")
     parser.add_argument("--seed", type=int, default=0,
                         help="seed of the faults (the same seed, the same faults)")
     add_duration_argument(parser)
-
-
-def faults_from(args: argparse.Namespace) -> LinkFaults:
-    """The LinkFaults the options ask for (LinkFaultsError for a combination out of range)."""
-    return LinkFaults(loss_pct=args.loss, burst_packets=args.burst, delay_ms=args.delay,
-                      jitter_ms=args.jitter, duplicate_pct=args.duplicate,
-                      reorder_pct=args.reorder, corrupt_pct=args.corrupt,
-                      outages=tuple(args.outage))
 
 
 def run_proxy(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
@@ -112,7 +61,7 @@ def run_proxy(args: argparse.Namespace, stop: threading.Event | None = None) -> 
     stop = stop if stop is not None else threading.Event()
     with ExitStack() as stack:
         try:
-            faults = faults_from(args)
+            faults = link_faults_from(args, "")
             a, b = (stack.enter_context(closing(Endpoint(conn))) for conn in args.between)
         except (LinkFaultsError, EndpointError) as exc:
             log.error("simbridge proxy: %s", exc)

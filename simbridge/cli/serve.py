@@ -6,7 +6,8 @@ companion's ``udpin:127.0.0.1:14540``) and to a ground station on 127.0.0.1:1455
 SITL's SERIAL0. The camera is an MJPEG stream at ``http://127.0.0.1:PORT/stream.mjpg``,
 advertised by a MAVLink camera component (compid 100). Ctrl-C or SIGTERM stops it cleanly.
 With ``--signing-key`` every link signs what it sends and refuses every packet not signed with
-that key (:mod:`simbridge.mavlink.link`).
+that key (:mod:`simbridge.mavlink.link`). ``--link-loss`` and the other ``--link-*`` options put
+the proxy's faults on every MAVLink link (:mod:`simbridge.faults.inline`).
 
 Wiring: :func:`add_serve_arguments` fills a parser, :func:`run_serve` runs it and returns the
 exit code (0 after a clean stop, 2 for a configuration error such as a taken port);
@@ -24,6 +25,7 @@ from contextlib import ExitStack
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
+from simbridge.cli.link_fault_options import add_link_fault_arguments, link_faults_from
 from simbridge.cli.options import (
     add_camera_size_argument,
     add_duration_argument,
@@ -37,6 +39,9 @@ from simbridge.cli.options import (
     parse_camera_size,
     stop_on_signals,
 )
+from simbridge.faults.endpoints import EndpointError
+from simbridge.faults.inline import InlineFaults
+from simbridge.faults.link_faults import LinkFaults
 from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.geo import Home, parse_home
@@ -84,6 +89,10 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--stream-rate", metavar="HZ", type=float, default=0.0,
                    help="ardupilot: initial rate of every telemetry stream (ArduCopter's SRx_* "
                    "default is 0: nothing but HEARTBEAT until a client asks)")
+
+    g = parser.add_argument_group(
+        "link faults (on every MAVLink link, each direction on its own; default: none)")
+    add_link_fault_arguments(g, "link-", "simbridge serve starts")
 
     g = parser.add_argument_group("vehicle")
     g.add_argument("--controller", choices=CONTROLLER_PRESETS, default="simulink",
@@ -146,7 +155,7 @@ def _connections(args: argparse.Namespace) -> list[tuple[str, str]]:
 
 
 _CONFIG_ERRORS = (TrackError, FloorError, RenderError, ControllerError, AutopilotError,
-                  LinkOpenError, VideoError, ValueError)
+                  LinkOpenError, VideoError, EndpointError, ValueError)
 
 
 def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
@@ -187,12 +196,20 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
         persona = ardupilot_persona(ap, args.home, args.sysid, time.time(), args.stream_rate)
     else:
         persona = px4_persona(ap, args.home, args.sysid, time.time())
+    faults = link_faults_from(args, "link-")
     links = []
     for link_id, (conn, profile) in enumerate(_connections(args)):
-        link = MavlinkLink(conn, args.sysid, args.bind, profile, signing_key=args.signing_key,
-                           link_id=link_id)
+        inline = None
+        if faults != LinkFaults():
+            inline = InlineFaults(conn, faults, f"{args.seed}:{link_id}")
+            stack.callback(inline.close)
+            log.info("link faults on %s: %s", conn, faults)
+        link = MavlinkLink(inline.link_conn if inline else conn, args.sysid, args.bind, profile,
+                           signing_key=args.signing_key, link_id=link_id)
         stack.callback(link.close)
         links.append(link)
+        if inline is not None:
+            inline.start()
     server = MavlinkServer(persona, links, component)
     log.info("simbridge %s vehicle on track %r; MAVLink on %s%s", persona.name, track.name,
              ", ".join(link.name for link in links),

@@ -65,6 +65,13 @@ class Endpoint:
             sock.connect(self.address)
         return sock
 
+    @property
+    def port(self) -> int:
+        """The local port a udpin or tcpin end listens on (the one picked, for port 0)."""
+        if self._sock is None or self.kind not in ("udpin", "tcpin"):
+            raise EndpointError(f"{self.name} listens on no local port")
+        return int(self._sock.getsockname()[1])
+
     def sockets(self, now_s: float) -> list[socket.socket]:
         """The sockets to wait on now (a ``tcp:`` end tries to connect first, when due)."""
         if self.kind == "tcp" and self._client is None and now_s >= self._next_try_s:

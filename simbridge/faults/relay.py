@@ -44,7 +44,7 @@ class Relay:
     a: Endpoint
     b: Endpoint
     faults: LinkFaults
-    seed: int = 0
+    seed: int | str = 0
     clock: Callable[[], float] = time.monotonic
     directions: list[Direction] = field(init=False)
 

@@ -15,7 +15,7 @@ from companion.adapters.pymavlink_link import PymavlinkLink
 from companion.adapters.vehicle_link import NotReady, VehicleLink
 from tests.support.fake_vehicle import vehicle_and_link
 
-FAST = PymavlinkParams(ack_timeout_s=0.05, heartbeat_timeout_s=0.5, mode_confirm_s=0.5)
+FAST = PymavlinkParams(ack_timeout_s=0.05, heartbeat_timeout_s=0.5, mode_confirm_max_s=0.5)
 LINKS: dict[str, Callable[[str], VehicleLink]] = {
     "pymavlink": lambda conn: PymavlinkLink(conn, FAST),
     "mavsdk": MavsdkLink,

@@ -25,7 +25,7 @@ from companion.core.types import Setpoint
 from tests.support.fake_vehicle import FakeVehicle, M, vehicle_and_link
 from tests.support.ports import free_port
 
-FAST = PymavlinkParams(ack_timeout_s=0.05, heartbeat_timeout_s=0.5, mode_confirm_s=0.5)
+FAST = PymavlinkParams(ack_timeout_s=0.05, heartbeat_timeout_s=0.5, mode_confirm_max_s=0.5)
 
 
 @pytest.fixture

@@ -10,8 +10,7 @@ from pathlib import Path
 import pytest
 from pymavlink.dialects.v20 import all as mavlink2
 
-from simbridge.world.track import resolve_track
-from tests.support.flights import MARKER_RADIUS_M, Processes, Run, Sim
+from tests.support.flights import Processes, assert_landed_on_marker
 from tests.support.ports import free_port
 from tests.support.processes import PYTHON, tail, wait_for_line
 
@@ -105,11 +104,32 @@ def test_tcp_stream_is_relayed_whole_and_the_losses_are_whole_packets(
     assert f"300 received, {len(received)} delivered" in text
 
 
-def _assert_landed_on_the_default_marker(run: Run, sim: Sim) -> None:
-    logs = f"\ncompanion:\n{run.log()}\nsimbridge:\n{sim.log()}"
-    assert run.returncode == 0, f"exit {run.returncode}: {run.stdout}{logs}"
-    assert "companion: OK (exit 0): landed on the marker" in run.stdout
-    n, e = run.summary["touchdown_ne_m"]
-    mn, me = resolve_track("mathworks_default").marker.centre
-    miss = ((n - mn) ** 2 + (e - me) ** 2) ** 0.5
-    assert miss < MARKER_RADIUS_M, f"touched down {miss:.3f} m from the marker centre{logs}"
+LOSSY = ("loss", "30", "delay", "40", "jitter", "30")  # the bar: 30 % loss, 40 +- 30 ms
+
+
+@pytest.mark.realtime
+def test_px4_lands_on_the_marker_through_the_proxy(procs: Processes) -> None:
+    sim = procs.start_sim(procs.track())
+    companion_port = free_port(socket.SOCK_DGRAM)
+    start_proxy(procs, f"udpin:127.0.0.1:{sim.mavlink_port}",
+                f"udpout:127.0.0.1:{companion_port}", "--seed", "1",
+                *(f"--{v}" if i % 2 == 0 else v for i, v in enumerate(LOSSY)))
+    run = procs.run_companion("--connect", f"udpin:127.0.0.1:{companion_port}", "--no-log",
+                              timeout_s=90)
+    assert_landed_on_marker(run, sim)
+
+
+@pytest.mark.realtime
+def test_ardupilot_lands_on_the_marker_through_the_link_faults_of_serve(
+        procs: Processes) -> None:
+    sim = procs.start_sim(procs.track(), "ardupilot", "--seed", "1",
+                          *(f"--link-{v}" if i % 2 == 0 else v for i, v in enumerate(LOSSY)))
+    run = procs.run_companion("--connect", sim.connect, "--no-log", timeout_s=90)
+    assert_landed_on_marker(run, sim)
+    stopped = sim.proc
+    stopped.terminate()
+    assert stopped.wait(timeout=10) == 0, sim.log()
+    text = sim.log_path.read_text()
+    lost = [int(line.split(" lost")[0].rsplit(" ", 1)[1])
+            for line in text.splitlines() if "simbridge.faults.inline: link faults" in line]
+    assert len(lost) == 2 and min(lost) > 0, text  # both directions lost packets
