@@ -21,6 +21,7 @@ import logging
 import threading
 import time
 from contextlib import ExitStack
+from pathlib import Path
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
@@ -50,6 +51,7 @@ from simbridge.mavlink.persona import Persona
 from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.realtime.loop import RealtimeLoop
+from simbridge.realtime.truth import TruthRecorder
 from simbridge.realtime.video import MjpegServer, VideoError
 from simbridge.sensors.camera import Camera, CameraParams, RenderError
 from simbridge.vehicle.controller_params import CONTROLLER_PRESETS, ControllerError
@@ -116,6 +118,9 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     add_video_arguments(g)
     g.add_argument("--no-video", action="store_true",
                    help="no camera, no video server, no camera component")
+    parser.add_argument("--truth-out", metavar="PATH", type=Path, default=None,
+                        help="write the true flight (position at 20 Hz, armed, on the ground, "
+                        "mode changes) as JSON to PATH when serve stops%(default).0s")
     add_duration_argument(parser)
 
 
@@ -169,12 +174,16 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
             return 2
         with stop_on_signals(stop):
             stats = loop.run(stop, args.duration)
+        if loop.truth is not None:
+            loop.truth.write(args.truth_out)
         log.info("stopped after %.1f s: %d steps, %d frames, %d messages served",
                  stats.wall_s, stats.steps, stats.frames, stats.messages)
     return 0
 
 
 def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
+    if args.truth_out is not None and not args.truth_out.parent.is_dir():
+        raise ValueError(f"--truth-out {args.truth_out}: no folder {args.truth_out.parent}")
     track = chosen_track(args)
     ap = Autopilot(_rules(args), args.controller, physics_rate_hz=args.physics_rate,
                    seed=args.seed)
@@ -214,4 +223,6 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
     log.info("simbridge %s vehicle on track %r; MAVLink on %s%s", persona.name, track.name,
              ", ".join(link.name for link in links),
              f"; camera at {video.stream_url}" if video is not None else "")
-    return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None)
+    truth = TruthRecorder(ap) if args.truth_out is not None else None
+    return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None,
+                        truth=truth)

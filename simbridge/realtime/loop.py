@@ -29,6 +29,7 @@ from numpy.typing import NDArray
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.mavlink.server import MavlinkServer
+from simbridge.realtime.truth import TruthRecorder
 from simbridge.sensors.camera import Camera
 from simbridge.sensors.frame_queue import FrameQueue, FrameSink
 
@@ -60,7 +61,8 @@ class RealtimeStats:
 
 
 class RealtimeLoop:
-    """See the module docstring. ``camera`` and ``frame_sink`` go together (or both None)."""
+    """See the module docstring. ``camera`` and ``frame_sink`` go together (or both None);
+    ``truth`` records the true flight after every step."""
 
     def __init__(
         self,
@@ -71,6 +73,7 @@ class RealtimeLoop:
         params: RealtimeParams = RealtimeParams(),
         clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
+        truth: TruthRecorder | None = None,
     ) -> None:
         self.ap = autopilot
         self.server = server
@@ -79,6 +82,7 @@ class RealtimeLoop:
         self.params = params
         self._clock = clock
         self._sleep = sleep
+        self.truth = truth
         self.dt_s = autopilot.dt_s
         self._camera_steps = 0
         self._latency_steps = 0
@@ -120,6 +124,8 @@ class RealtimeLoop:
                 k += 1
                 self.ap.step(k * dt)
                 self._capture(k)
+                if self.truth is not None:
+                    self.truth.step(k)
             self.stats.steps = k
             if self.server is not None:
                 self.server.emit(k * dt)
