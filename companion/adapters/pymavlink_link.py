@@ -46,7 +46,8 @@ import time
 from collections.abc import Callable
 
 from companion.adapters.mavlink_names import PX4_AUTO, command_name, result_name
-from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection, PymavlinkParams
+from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection
+from companion.adapters.pymavlink_params import PymavlinkParams
 from companion.adapters.vehicle_link import (
     CAMERA_COMPIDS,
     AutopilotKind,

@@ -46,6 +46,7 @@ class MissionStateMachine:
         self.fault: str | None = None  # the safety fault that holds or lands the vehicle, if any
         self._held_from = MissionState.TAKEOFF  # the state HOLDING resumes
         self._lost_since_s: float | None = None  # first loss of the current run of losses
+        self._centring_since_s: float | None = None  # first entry into END_MARKER
 
     def _enter(self, t_s: float, state: MissionState, reason: str | None = None) -> None:
         if state is MissionState.HOLDING:
@@ -54,6 +55,8 @@ class MissionStateMachine:
                 self._lost_since_s = t_s
         elif state in (MissionState.FOLLOWING, MissionState.END_MARKER):
             self.fault = None  # resumed: whatever held the vehicle has cleared
+            if state is MissionState.END_MARKER and self._centring_since_s is None:
+                self._centring_since_s = t_s
         self.state, self.entered_s, self.reason = state, t_s, reason
 
     def update(
@@ -120,8 +123,12 @@ class MissionStateMachine:
                 else:
                     self._enter(t_s, MissionState.HOLDING, "line lost with no marker in view")
         elif s is MissionState.END_MARKER:
+            since = self._centring_since_s
             if centred:
                 self._enter(t_s, MissionState.LANDING)
+            elif since is not None and t_s - since >= self._mission.centring_timeout_s:
+                self._enter(t_s, MissionState.LANDING, "not centred over the marker within "
+                            f"{self._mission.centring_timeout_s:g} s: landing where it is")
             elif not v.flag_marker:
                 self._enter(t_s, MissionState.HOLDING, "marker lost")
         elif s is MissionState.HOLDING:

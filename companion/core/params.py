@@ -77,6 +77,8 @@ class MissionParams:
     recovered_s: float = 1.0  # a loss is over once the line is followed this long again (ours)
     frame_timeout_s: float = 1.0  # no new frame for this long: hold, then land (ours)
     landed_height_m: float = 0.05  # below this with landed telemetry the mission is over (ours)
+    centring_timeout_s: float = 15.0  # not centred over the marker this long: land (ours;
+    # centring takes 2 to 3 s on the default track, longer only when the control loop is late)
 
     def __post_init__(self) -> None:
         lo, hi = self.hover_band_m
@@ -85,6 +87,7 @@ class MissionParams:
         _check(self.recovered_s >= 0, "recovered_s must be >= 0")
         _check(self.frame_timeout_s > 0, "frame_timeout_s must be > 0")
         _check(self.landed_height_m > 0, "landed_height_m must be > 0")
+        _check(self.centring_timeout_s > 0, "centring_timeout_s must be > 0")
 
 
 @dataclass(frozen=True)

@@ -56,6 +56,7 @@ class Flight:
         self.frame_error_logged = False
         self.last_tick_s: float | None = None
         self.grace_until_s = -1.0  # after a stall of this process: let the link catch up
+        self.stale_since_s: float | None = None  # position telemetry late since (clock s)
 
     def fly(self) -> Outcome:
         """Tick every planner period, and at once when a frame arrives (off the schedule)."""
@@ -126,9 +127,15 @@ class Flight:
                               and now - sample.t_s > self.runtime.telemetry_timeout_s):
             if self.phase is _Phase.LANDING:
                 return self._landing(now, None)
+            if sample is not None and now - sample.t_s <= self.runtime.telemetry_lost_s:
+                self._hold_while_stale(now - sample.t_s)
+                return None
             age = "never" if sample is None else f"{now - sample.t_s:.1f} s ago"
             return self._trouble(now, ExitCode.LINK_LOST,
                                  f"position telemetry stopped (last sample {age})")
+        if self.stale_since_s is not None:
+            log.info("position telemetry back after %.1f s", now - self.stale_since_s)
+            self.stale_since_s = None
         tel = sample.telemetry
         decision = self.pilot.step(now - self.takeoff_s, tel)
         if decision.state is not self.status.state:
@@ -155,6 +162,17 @@ class Flight:
                 and now - first_s >= self.runtime.offboard_prestream_s):
             return self._start_offboard(now)
         return None
+
+    def _hold_while_stale(self, age_s: float) -> None:
+        """Position telemetry is late but not yet lost: hold where the vehicle last was (the
+        core is not stepped on stale telemetry) until it is back or telemetry_lost_s passed."""
+        if self.stale_since_s is None:
+            self.stale_since_s = self.clock.now() - age_s
+            log.warning("position telemetry %.1f s old: holding where the vehicle was (the link "
+                        "counts as lost after %.1f s)", age_s, self.runtime.telemetry_lost_s)
+            hold = self.pilot.hold_setpoint()
+            if hold is not None and self.streamer.first_sent_s is not None:
+                self.streamer.update(hold)
 
     def _taking_off(self, now: float, tel: Telemetry) -> Outcome | None:
         if tel.height_m >= self.runtime.takeoff_altitude_m - self.runtime.takeoff_done_margin_m:
@@ -196,7 +214,8 @@ class Flight:
 
     def _why_landing(self, decision: Decision, now: float) -> tuple[ExitCode, str]:
         if decision.state is not MissionState.SAFE_LANDING:
-            return ExitCode.OK, "landed on the marker"
+            return ExitCode.OK, "landed on the marker" + (
+                f" ({decision.reason})" if decision.reason else "")
         if self.pilot.safety_fault is not None:
             return ExitCode.SAFETY, f"{decision.reason}; landed off the marker"
         stale = self.last_frame_s is None or (

@@ -17,7 +17,9 @@ class RuntimeParams:
     ready_timeout_s: float = 20.0  # ours
     camera_timeout_s: float = 5.0  # discovery, and the first frame; ours
     takeoff_timeout_s: float = 20.0  # ours; a 1.1 m climb takes a few seconds
-    telemetry_timeout_s: float = 0.5  # no position for this long: trouble; ours
+    telemetry_timeout_s: float = 0.5  # no position for this long: hold where it was; ours
+    telemetry_lost_s: float = 2.0  # ... and this long: the link is lost, land; ours (a radio
+    # gap of a second is common; PX4 waits COM_OF_LOSS_T = 1 s for setpoints)
     land_timeout_s: float = 30.0  # from the land command to disarmed; ours
     disarm_after_landed_s: float = 1.0  # on the ground this long: disarm (ArduPilot waits 10 s)
     max_time_s: float = 300.0  # take-off to landing; ours
@@ -34,3 +36,5 @@ class RuntimeParams:
                self.takeoff_timeout_s, self.telemetry_timeout_s, self.land_timeout_s,
                self.max_time_s) <= 0:
             raise ValueError("timeouts must be > 0")
+        if self.telemetry_lost_s < self.telemetry_timeout_s:
+            raise ValueError("telemetry_lost_s must be >= telemetry_timeout_s")

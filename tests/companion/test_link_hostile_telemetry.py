@@ -10,8 +10,8 @@ from collections.abc import Callable
 import pytest
 
 from companion.adapters.mavsdk_link import MavsdkLink
-from companion.adapters.pymavlink_connection import PymavlinkParams
 from companion.adapters.pymavlink_link import PymavlinkLink
+from companion.adapters.pymavlink_params import PymavlinkParams
 from companion.adapters.vehicle_link import NotReady, VehicleLink
 from tests.support.fake_vehicle import vehicle_and_link
 

@@ -12,8 +12,8 @@ from collections.abc import Iterator
 import pytest
 
 from companion.adapters.mavlink_names import mode_name
-from companion.adapters.pymavlink_connection import PymavlinkParams
 from companion.adapters.pymavlink_link import PymavlinkLink
+from companion.adapters.pymavlink_params import PymavlinkParams
 from companion.adapters.vehicle_link import (
     AutopilotKind,
     CommandRefused,

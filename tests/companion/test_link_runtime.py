@@ -128,6 +128,14 @@ def test_telemetry_stopping_lands_and_exits_11() -> None:
     assert "land" in link.names() and not link.armed
 
 
+def test_a_telemetry_gap_shorter_than_telemetry_lost_s_holds_and_carries_on() -> None:
+    link = link_with(Faults(telemetry_gap_s=(4.0, 5.5)))  # 1.5 s < telemetry_lost_s 2 s
+    out = fly(link, ScriptedPilot(follow_s=8.0))
+    assert out.code is ExitCode.OK, out.summary_line()
+    during = {sp for t, sp in link.setpoints if 4.0 + 0.6 < t - (link._takeoff_s or 0.0) < 5.5}
+    assert during == {Setpoint(0.0, 0.0, -1.1, 0.0)}  # held where the vehicle last was
+
+
 def test_land_refused_holds_with_setpoints_and_asks_again() -> None:
     link = link_with(Faults(refuse_land_times=1))
     out = fly(link)

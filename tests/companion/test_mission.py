@@ -100,3 +100,13 @@ def test_a_loss_is_forgotten_after_following_again() -> None:
     assert m.update(3.0, tel(), NOTHING, 3.0) is MissionState.HOLDING
     assert m.update(4.5, tel(), NOTHING, 4.5) is MissionState.HOLDING  # a fresh 2 s hold
     assert m.update(5.1, tel(), NOTHING, 5.1) is MissionState.SAFE_LANDING
+
+
+def test_a_marker_never_centred_lands_where_it_is_after_the_centring_timeout() -> None:
+    m = MissionStateMachine(MissionParams(centring_timeout_s=5.0), PlannerParams())
+    m.update(0.0, tel(), LINE, 0.0)
+    assert m.update(1.0, tel(), marker(10.0, 0.0), 1.0) is MissionState.END_MARKER
+    for t in (2.0, 3.0, 4.0, 5.9):  # circling the disc, never within 2.5 px
+        assert m.update(t, tel(), marker(-8.0, 6.0), t) is MissionState.END_MARKER
+    assert m.update(6.0, tel(), marker(8.0, 0.0), 6.0) is MissionState.LANDING
+    assert m.reason == "not centred over the marker within 5 s: landing where it is"

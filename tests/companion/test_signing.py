@@ -12,7 +12,8 @@ import pytest
 from pymavlink.dialects.v20 import ardupilotmega as mav
 
 import redline_mavlink.signing as signing_module
-from companion.adapters.pymavlink_connection import PymavlinkConnection, PymavlinkParams
+from companion.adapters.pymavlink_connection import PymavlinkConnection
+from companion.adapters.pymavlink_params import PymavlinkParams
 from companion.cli import main
 from tests.support.clock import SteppedClock
 

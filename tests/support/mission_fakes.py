@@ -27,6 +27,7 @@ class Faults:
     refuse_land_times: int = 0
     leave_offboard_after_s: float | None = None  # seconds in OFFBOARD, then HOLD (failsafe)
     telemetry_stops_after_s: float | None = None  # seconds after take-off
+    telemetry_gap_s: tuple[float, float] | None = None  # (from, to) s after take-off: no samples
     wait_ready_error: Exception | None = None  # what wait_ready raises (NotReady, NoHeartbeat)
     takeoff_ack_lost: bool = False  # takes off, but the resent NAV_TAKEOFF is DENIED after 0.5 s
 
@@ -102,6 +103,10 @@ class FakeVehicleLink(vl.VehicleLink):
         stop = self.faults.telemetry_stops_after_s
         if stop is not None and self._takeoff_s is not None and now - self._takeoff_s > stop:
             now = self._takeoff_s + stop  # the last sample is getting old
+        gap = self.faults.telemetry_gap_s
+        if gap is not None and self._takeoff_s is not None and (
+                gap[0] < now - self._takeoff_s < gap[1]):
+            now = self._takeoff_s + gap[0]
         return vl.TelemetrySample(now, Telemetry((0.0, 0.0, -self.height), (0.0, 0.0, 0.0), 0.0,
                                                  self.landed))
 

@@ -29,6 +29,7 @@ class FlightSetup:
     folder: Path  # each flight gets a subfolder with its logs
     track: str = "mathworks_default"  # a built-in name or a track CSV
     seed: int = 1
+    companion_max_time_s: float = 120.0  # companion run --max-time: it lands by itself then
     companion_timeout_s: float = 150.0  # the companion is killed after this (a hang)
     settle_s: float = 8.0  # how long serve runs on after the companion exits
 
@@ -66,7 +67,8 @@ def fly(setup: FlightSetup, name: str, persona: str, serve_args: tuple[str, ...]
                  "--truth-out", str(truth_path), *serve_args]
     companion_cmd = [PYTHON, "-m", "companion", "run", "--connect",
                      f"tcp:127.0.0.1:{port}" if tcp else f"udpin:127.0.0.1:{port}",
-                     "--log", str(folder / "flight"), "--summary-json", str(summary_path)]
+                     "--log", str(folder / "flight"), "--summary-json", str(summary_path),
+                     "--max-time", str(setup.companion_max_time_s)]
     with (folder / "serve.log").open("wb") as serve_log:
         serve = subprocess.Popen(serve_cmd, stdout=serve_log, stderr=subprocess.STDOUT)
         try:
