@@ -127,7 +127,7 @@ class MissionStateMachine:
             if centred:
                 self._enter(t_s, MissionState.LANDING)
             elif since is not None and t_s - since >= self._mission.centring_timeout_s:
-                self._enter(t_s, MissionState.LANDING, "not centred over the marker within "
+                self._enter(t_s, MissionState.LANDING, "marker not centred within "
                             f"{self._mission.centring_timeout_s:g} s: landing where it is")
             elif not v.flag_marker:
                 self._enter(t_s, MissionState.HOLDING, "marker lost")

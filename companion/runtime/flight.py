@@ -214,8 +214,9 @@ class Flight:
 
     def _why_landing(self, decision: Decision, now: float) -> tuple[ExitCode, str]:
         if decision.state is not MissionState.SAFE_LANDING:
-            return ExitCode.OK, "landed on the marker" + (
-                f" ({decision.reason})" if decision.reason else "")
+            if decision.reason:  # the one landing of the mission with a reason
+                return ExitCode.NOT_CENTRED, f"{decision.reason}; landed near the marker"
+            return ExitCode.OK, "landed on the marker"
         if self.pilot.safety_fault is not None:
             return ExitCode.SAFETY, f"{decision.reason}; landed off the marker"
         stale = self.last_frame_s is None or (

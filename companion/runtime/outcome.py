@@ -18,6 +18,7 @@ hold mode) and exits with one of these codes:
     11  LINK_LOST          heartbeat or position telemetry stopped
     12  TIMEOUT            the mission took longer than max_time_s; the vehicle was landed
     13  SAFETY             the safety envelope refused telemetry or a setpoint: held, landed
+    14  NOT_CENTRED        the marker in view but never centred: landed where it was, near it
     130 INTERRUPTED        Ctrl-C: landed (default) or left holding, as asked
 """
 
@@ -45,6 +46,7 @@ class ExitCode(enum.IntEnum):
     LINK_LOST = 11
     TIMEOUT = 12
     SAFETY = 13
+    NOT_CENTRED = 14
     INTERRUPTED = 130
 
 

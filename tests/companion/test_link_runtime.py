@@ -154,6 +154,13 @@ def test_vision_landing_off_the_marker_is_not_success() -> None:
     assert "landed off the marker" in out.message
 
 
+def test_a_marker_never_centred_lands_near_it_and_exits_14() -> None:
+    reason = "marker not centred within 15 s: landing where it is"
+    out = fly(link_with(), ScriptedPilot(end=MissionState.LANDING, reason=reason))
+    assert out.code is ExitCode.NOT_CENTRED
+    assert out.message == f"{reason}; landed near the marker"
+
+
 def test_a_safety_landing_exits_13_saying_why() -> None:
     reason = "setpoint (12.00, 0.00, -1.10) m outside the fence; landing after the hold"
     out = fly(link_with(), ScriptedPilot(end=MissionState.SAFE_LANDING, reason=reason,

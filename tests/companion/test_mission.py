@@ -109,4 +109,4 @@ def test_a_marker_never_centred_lands_where_it_is_after_the_centring_timeout() -
     for t in (2.0, 3.0, 4.0, 5.9):  # circling the disc, never within 2.5 px
         assert m.update(t, tel(), marker(-8.0, 6.0), t) is MissionState.END_MARKER
     assert m.update(6.0, tel(), marker(8.0, 0.0), 6.0) is MissionState.LANDING
-    assert m.reason == "not centred over the marker within 5 s: landing where it is"
+    assert m.reason == "marker not centred within 5 s: landing where it is"
