@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 from simbridge.cli.options import add_track_arguments, chosen_track, positive_arg
+from simbridge.eval.conditions import CONDITIONS, describe, under
 from simbridge.harness.flights import (
     DEFAULT_PRESET,
     PRESET_NAMES,
@@ -55,6 +56,10 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
                    help="autopilot controller preset (default: %(default)s)")
     p.add_argument("--camera-rate", type=float, default=5.0, metavar="HZ",
                    help="camera frame rate (default: %(default)s Hz, the competition's)")
+    p.add_argument("--condition", action="append", choices=tuple(CONDITIONS), default=[],
+                   metavar="NAME", help="fly under this camera/floor condition of `simbridge "
+                   "eval`; repeatable, combined in order (" + describe(tuple(CONDITIONS)) +
+                   "; default: clean)")
     p.add_argument("--seed", type=int, default=0, help="simulation seed (default: %(default)s)")
     p.add_argument("--max-time", type=positive_arg, default=180.0, metavar="S",
                    help="simulated seconds before giving up (default: %(default)s)")
@@ -74,9 +79,9 @@ def run_fly(args: argparse.Namespace) -> int:
         track = chosen_track(args)
         alphas = _parse_alphas(args.sweep_alpha) if args.sweep_alpha else [args.alpha]
         log_root = None if args.no_log else prepare_log_dir(args.log)
-        sim = LockstepParams(controller=args.controller,
-                             camera=CameraParams(rate_hz=args.camera_rate),
-                             max_time_s=args.max_time, seed=args.seed)
+        sim = under(LockstepParams(controller=args.controller,
+                                   camera=CameraParams(rate_hz=args.camera_rate),
+                                   max_time_s=args.max_time, seed=args.seed), args.condition)
         rows: list[tuple[str, Metrics]] = []
         for alpha in alphas:
             log_dir = log_root / f"alpha-{alpha}" if log_root and len(alphas) > 1 else log_root
@@ -95,7 +100,8 @@ def run_fly(args: argparse.Namespace) -> int:
         print(json.dumps(payload[0] if len(payload) == 1 else payload, indent=2))
     else:
         print(f"track {track.name}: {len(track.strips)} strips, {track.length_m:.2f} m; "
-              f"preset {args.preset}, controller {args.controller}, seed {args.seed}")
+              f"preset {args.preset}, controller {args.controller}, seed {args.seed}, "
+              f"condition {'+'.join(args.condition) or 'clean'}")
         print(format_table(rows))
         for n, m in rows:
             print(f"{n}: {m.sim_time_s:.1f} s simulated in {m.wall_time_s:.2f} s wall "

@@ -1,5 +1,6 @@
 """The ``simbridge`` command: ``serve`` (the default) runs a MAVLink vehicle in real time,
-``fly`` flies one lockstep mission with the companion as the pilot, ``camera --follow`` renders
+``fly`` flies one lockstep mission with the companion as the pilot, ``eval`` the scoreboard
+(many missions, one table per condition), ``camera --follow`` renders
 the downward camera for another MAVLink vehicle (a real flight stack's SITL), ``proxy`` puts a
 lossy, late link between two MAVLink endpoints."""
 
@@ -11,8 +12,9 @@ import sys
 
 from simbridge import __version__
 from simbridge.cli import camera, fly, proxy, serve
+from simbridge.cli import eval as eval_command
 
-COMMANDS = ("serve", "fly", "camera", "proxy")
+COMMANDS = ("serve", "fly", "eval", "camera", "proxy")
 _TOP_LEVEL_FLAGS = ("-v", "--verbose")  # options before the command that take no value
 _NOT_SERVE = (*COMMANDS, "-h", "--help", "--version")
 
@@ -37,6 +39,12 @@ def build_parser() -> argparse.ArgumentParser:
     p = sub.add_parser("fly", help="fly one mission headless on simulated time and print "
                        "the competition's metrics", parents=[common])
     fly.add_fly_arguments(p)
+    p = sub.add_parser("eval", help="the scoreboard: fly every preset over a corpus of tracks "
+                       "and camera conditions in lockstep, one table per condition",
+                       description="The scoreboard: fly every preset over a corpus of tracks, "
+                       "under each camera/floor condition, for a number of seeds, in lockstep, "
+                       "and print one table per condition (rows: presets).", parents=[common])
+    eval_command.add_eval_arguments(p)
     p = sub.add_parser("camera", help="render the downward camera over the track for an "
                        "external vehicle (ArduPilot or PX4 SITL) and announce it on its link",
                        description=(camera.__doc__ or "").split("\n\n")[1],
@@ -65,6 +73,8 @@ def main(argv: list[str] | None = None) -> int:
                         format="%(asctime)s %(levelname)s %(name)s: %(message)s")
     if args.command == "fly":
         return fly.run_fly(args)
+    if args.command == "eval":
+        return eval_command.run_eval(args)
     if args.command == "camera":
         return camera.run_camera(args)
     if args.command == "proxy":

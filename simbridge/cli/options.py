@@ -46,6 +46,22 @@ def positive_arg(text: str) -> float:
     return value
 
 
+def count_arg(text: str) -> int:
+    """An argparse type: a whole number >= 0."""
+    value = int(text)
+    if value < 0:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 0, got {text}")
+    return value
+
+
+def positive_int_arg(text: str) -> int:
+    """An argparse type: a whole number >= 1."""
+    value = int(text)
+    if value < 1:
+        raise argparse.ArgumentTypeError(f"must be a whole number >= 1, got {text}")
+    return value
+
+
 def port_arg(text: str) -> int:
     """An argparse type: a TCP/UDP port, 0..65535 (0: any free port)."""
     port = int(text)

@@ -47,6 +47,7 @@ class FlightRecord:
 class Metrics:
     success: bool
     failure: str | None  # why not, in a sentence, when success is False
+    failure_kind: str | None  # the failure's class, one of FAILURE_KINDS (counted by eval)
     mission_time_s: float | None
     path_error_mean_m: float
     path_error_rms_m: float
@@ -61,6 +62,9 @@ class Metrics:
     def as_dict(self) -> dict[str, Any]:
         return asdict(self)
 
+
+# The classes of failure, in the order they are judged (the first that applies is the one).
+FAILURE_KINDS = ("failsafe", "gave up", "timeout", "left arena", "no touch-down", "off marker")
 
 ARENA_MARGIN_M = 0.5  # the arena reaches at least this far beyond the track (ours)
 
@@ -92,10 +96,11 @@ def compute_metrics(rec: FlightRecord) -> Metrics:
     n0, n1, e0, e1 = arena_bounds(track)
     p = rec.position_ned_m
     inside = bool(np.all((p[:, 0] >= n0) & (p[:, 0] <= n1) & (p[:, 1] >= e0) & (p[:, 1] <= e1)))
-    failure = _failure(rec, landing, inside)
+    kind, failure = _failure(rec, landing, inside) or (None, None)
     return Metrics(
         success=failure is None,
         failure=failure,
+        failure_kind=kind,
         mission_time_s=(rec.touchdown_s - rec.takeoff_s) if rec.touchdown_s is not None else None,
         path_error_mean_m=mean,
         path_error_rms_m=rms,
@@ -109,20 +114,22 @@ def compute_metrics(rec: FlightRecord) -> Metrics:
     )
 
 
-def _failure(rec: FlightRecord, landing: float | None, inside: bool) -> str | None:
+def _failure(rec: FlightRecord, landing: float | None, inside: bool) -> tuple[str, str] | None:
+    """(kind, sentence) of the first failure that applies, None for a success."""
     if rec.failsafe:
-        return f"autopilot failsafe: {rec.failsafe}"
+        return "failsafe", f"autopilot failsafe: {rec.failsafe}"
     if rec.pilot_failure:
-        return f"pilot gave up: {rec.pilot_failure}"
+        return "gave up", f"pilot gave up: {rec.pilot_failure}"
     if rec.timed_out:
-        return f"no touch-down within {rec.sim_time_s:.0f} s of simulated time"
+        return "timeout", f"no touch-down within {rec.sim_time_s:.0f} s of simulated time"
     if not inside:
-        return "left the 4 m x 4 m arena"
+        return "left arena", "left the 4 m x 4 m arena"
     if landing is None:
-        return "never touched down"
+        return "no touch-down", "never touched down"
     radius = rec.track.marker.diameter_m / 2
     if landing > radius:
-        return f"touched down {landing:.3f} m from the marker's centre (radius {radius:.2f} m)"
+        return "off marker", (f"touched down {landing:.3f} m from the marker's centre "
+                              f"(radius {radius:.2f} m)")
     return None
 
 

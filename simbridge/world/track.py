@@ -199,7 +199,11 @@ def track_to_csv(track: Track) -> str:
     return "\n".join(lines) + "\n"
 
 
-BUILTIN_TRACKS = ("mathworks_default",)
+# The hard tracks of the scoreboard (docs/design.md, "Scoreboard"), designed to break line
+# followers; each file's comment says how.
+HARD_TRACKS = ("hairpin_170", "zigzag_03", "short_strips", "long_straight", "start_behind",
+               "spiral")
+BUILTIN_TRACKS = ("mathworks_default", *HARD_TRACKS)
 
 
 def builtin_track(name: str = "mathworks_default") -> Track:
@@ -223,6 +227,9 @@ def resolve_track(name_or_csv: str) -> Track:
     )
 
 
+MAX_TURN_RAD = math.radians(170.0)  # ours: sharper turns fold a strip back onto the last one
+
+
 @dataclass(frozen=True)
 class RandomTrackParams:
     """Limits of the seeded random-track generator (the competition's rules of thumb)."""
@@ -236,6 +243,20 @@ class RandomTrackParams:
     marker_gap_min_m: float = 0.1  # marker centre beyond the line's end
     marker_gap_max_m: float = 0.3
     clearance_m: float = 0.45  # non-adjacent strips keep this far apart (no crossings)
+
+    def __post_init__(self) -> None:
+        if not 0 < self.max_turn_rad <= MAX_TURN_RAD:
+            raise TrackError(f"the largest turn must be in (0, {math.degrees(MAX_TURN_RAD):.0f}] "
+                             f"degrees, got {math.degrees(self.max_turn_rad):g}")
+        if not 0 < self.strip_length_min_m <= self.strip_length_max_m:
+            raise TrackError(f"strip lengths must satisfy 0 < min <= max, got "
+                             f"{self.strip_length_min_m:g} and {self.strip_length_max_m:g} m")
+        if not self.clearance_m >= LINE_WIDTH_M:
+            raise TrackError(f"the spacing of non-adjacent strips must be at least the line's "
+                             f"width ({LINE_WIDTH_M} m), got {self.clearance_m:g} m")
+        if not 1 <= self.strips_min <= self.strips_max:
+            raise TrackError(f"strip counts must satisfy 1 <= min <= max, got "
+                             f"{self.strips_min} and {self.strips_max}")
 
 
 def random_track(seed: int, params: RandomTrackParams = RandomTrackParams()) -> Track:
@@ -267,7 +288,7 @@ def random_track(seed: int, params: RandomTrackParams = RandomTrackParams()) -> 
         centre_m = point + gap * np.array([math.cos(heading), math.sin(heading)])
         if not _inside(centre_m, lo, hi, margin=0.3) or _too_close(
             point, centre_m, segments[:-1], params
-        ):
+        ) or _marker_touches(centre_m, segments[:-1]):
             continue
         strips = tuple(
             Strip((float(a[0]), float(a[1])), (float(b[0]), float(b[1]))) for a, b in segments
@@ -289,6 +310,13 @@ def _too_close(
 ) -> bool:
     """Whether segment a-b comes near any earlier segment but the one it joins."""
     return any(_segment_distance(a, b, c, d) < params.clearance_m for c, d in segments[:-1])
+
+
+def _marker_touches(centre: NDArray[np.float64],
+                    segments: list[tuple[NDArray[np.float64], NDArray[np.float64]]]) -> bool:
+    """Whether the marker disc comes within a line's width of a strip it does not end."""
+    clear = MARKER_DIAMETER_M / 2 + LINE_WIDTH_M
+    return any(_segment_distance(centre, centre, c, d) < clear for c, d in segments)
 
 
 def _segment_distance(
