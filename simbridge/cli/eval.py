@@ -94,7 +94,9 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
                          help="one table each; C+C combines conditions in order; all: every "
                          f"one ({describe(tuple(CONDITIONS))}) (default: {DEFAULT_CONDITION})")
     flights.add_argument("--seeds", type=positive_int_arg, default=1, metavar="N",
-                         help="fly each mission with simulation seeds 0..N-1 (default: 1)")
+                         help="fly each mission with simulation seeds 0..N-1; only seeded "
+                         "randomness (the noise condition's pixels) differs between them "
+                         "(default: 1)")
     flights.add_argument("--max-time", type=positive_arg, default=180.0, metavar="S",
                          help="simulated seconds before a mission gives up (default: "
                          "%(default)s)")
@@ -113,6 +115,9 @@ def run_eval(args: argparse.Namespace) -> int:
         difficulty = random_difficulty(args.max_turn_deg, args.min_strip_m, args.min_spacing_m)
         tracks = corpus_tracks(CorpusSpec(args.corpus, args.random, difficulty,
                                           tuple(args.tracks)))
+        if not tracks:
+            raise TrackError(f"the {args.corpus} corpus with --random 0 has no track: add "
+                             "--random N or --tracks CSV")
         base = LockstepParams(max_time_s=args.max_time)
     except (TrackError, ValueError) as exc:
         print(f"simbridge eval: error: {exc}", file=sys.stderr)

@@ -172,6 +172,8 @@ def test_a_track_file_that_does_not_parse_is_exit_2(
     assert main(["eval", "--tracks", str(bad), "--workers", "1"]) == 2
     assert "simbridge eval: error:" in capsys.readouterr().err
     assert main(["eval", "--max-turn-deg", "175", "--workers", "1"]) == 2
+    assert main(["eval", "--corpus", "random", "--random", "0"]) == 2
+    assert "has no track" in capsys.readouterr().err
 
 
 def test_fly_takes_the_same_conditions(capsys: pytest.CaptureFixture[str],
