@@ -5,7 +5,8 @@ camera/floor condition, for a number of seeds, in lockstep, and prints one table
 Wiring: :func:`add_eval_arguments` fills a parser, :func:`run_eval` flies (through
 :mod:`simbridge.eval`) and prints, returning the exit code: 0 when every mission was flown
 (failed missions included: they are the scoreboard's figures), 1 when one crashed, 2 for bad
-input (an unknown preset, condition or corpus; a track file that does not parse).
+input (an unknown preset, condition or corpus; a track file that does not parse), 130 when
+interrupted (Ctrl-C: the missions not started are dropped, the ones flying end first).
 """
 
 from __future__ import annotations
@@ -42,6 +43,8 @@ from simbridge.lockstep.runner import LockstepParams
 from simbridge.world.track import TrackError
 
 log = logging.getLogger(__name__)
+
+INTERRUPTED = 130  # the shell's code for a command ended by SIGINT (128 + 2)
 
 
 def presets_arg(text: str) -> tuple[str, ...]:
@@ -130,9 +133,14 @@ def run_eval(args: argparse.Namespace) -> int:
           f"{min(args.workers, len(todo))} workers")
     wall0 = time.perf_counter()
     tqdm.monitor_interval = 0  # no monitor thread: the bar updates as each mission ends
-    with tqdm(total=len(todo), unit="mission", file=sys.stderr, disable=None,
-              dynamic_ncols=True) as bar:
-        rows = fly_all(todo, args.workers, lambda row: _advance(bar, row))
+    try:
+        with tqdm(total=len(todo), unit="mission", file=sys.stderr, disable=None,
+                  dynamic_ncols=True) as bar:
+            rows = fly_all(todo, args.workers, lambda row: _advance(bar, row))
+    except KeyboardInterrupt:
+        print("simbridge eval: interrupted: no table (the missions flown so far are not "
+              "written)", file=sys.stderr)
+        return INTERRUPTED
     wall = time.perf_counter() - wall0
     headings = {c: f"condition {describe([c])}" if "+" not in c
                 else f"condition {c} ({describe(c.split('+'))})" for c in args.conditions}

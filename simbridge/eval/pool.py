@@ -50,14 +50,18 @@ def _pooled(missions: Sequence[Mission], workers: int, progress: Progress | None
     with ProcessPoolExecutor(workers, mp_context=context, initializer=_quiet) as pool:
         futures: dict[Future[Row], int] = {
             pool.submit(fly_mission, m): i for i, m in enumerate(missions)}
-        for future in as_completed(futures):
-            i = futures[future]
-            try:
-                rows[i] = future.result()
-            except BrokenProcessPool as exc:  # a worker died (killed, out of memory)
-                rows[i] = crashed_row(missions[i], f"BrokenProcessPool: {exc}")
-            if progress:
-                progress(rows[i])
+        try:
+            for future in as_completed(futures):
+                i = futures[future]
+                try:
+                    rows[i] = future.result()
+                except BrokenProcessPool as exc:  # a worker died (killed, out of memory)
+                    rows[i] = crashed_row(missions[i], f"BrokenProcessPool: {exc}")
+                if progress:
+                    progress(rows[i])
+        except BaseException:  # Ctrl-C: drop the missions not started, end the ones flying
+            pool.shutdown(cancel_futures=True)
+            raise
     return [rows[i] for i in range(len(missions))]
 
 
