@@ -186,3 +186,16 @@ def test_fly_takes_the_same_conditions(capsys: pytest.CaptureFixture[str],
     with pytest.raises(SystemExit) as exc:
         main(["fly", "--condition", "fog", "--no-log"])
     assert exc.value.code == 2
+
+
+@pytest.mark.slow
+@pytest.mark.parametrize(("track", "preset", "cond"), [
+    ("hairpin_170", "authors", "noise"), ("zigzag_03", "redline", "clean"),
+    ("short_strips", "redline", "clean"), ("long_straight", "redline", "clean"),
+    ("spiral", "redline", "clean"),
+])
+def test_each_hard_track_but_start_behind_is_flown_by_some_preset(
+        track: str, preset: str, cond: str) -> None:
+    """The README's Scoreboard: who lands on each hard track (start_behind: nobody yet)."""
+    row = fly_mission(Mission(preset, builtin_track(track), cond, 0))
+    assert row["success"], row["failure"]
