@@ -16,6 +16,11 @@ from simbridge.cli.main import main
     (["serve", "--video-port", "99999"], "argument --video-port: port 99999 is not in 0..65535"),
     (["serve", "--sysid", "999"], "argument --sysid: 999 is not a MAVLink id (1..255)"),
     (["serve", "--duration", "nan"], "argument --duration: must be a finite number > 0, got nan"),
+    (["serve", "--link-loss", "130"],
+     "argument --link-loss: loss_pct must be a percentage in 0..100, got 130.0"),
+    (["serve", "--link-outage", "5"], "argument --link-outage: '5' is not START:DURATION"),
+    (["proxy", "--between", "udpin:127.0.0.1:1", "udpout:127.0.0.1:2", "--delay", "-1"],
+     "argument --delay: delay_ms must be in 0..3600000 ms, got -1.0"),
     (["fly", "--max-time", "inf"], "argument --max-time: must be a finite number > 0, got inf"),
     (["camera", "--follow", "udpout:10.0.0.2:99999"], "port 99999 is not in 1..65535"),
     (["camera", "--follow", "tcp:127.0.0.1:5762", "--connect-timeout", "nan"],
@@ -37,3 +42,9 @@ def test_a_nan_failsafe_timeout_is_refused_not_silently_disabled(
         caplog: pytest.LogCaptureFixture) -> None:
     assert main(["serve", "--offboard-loss-timeout", "nan", "--no-video"]) == 2
     assert "offboard_loss_timeout_s must be finite and > 0" in caplog.text
+
+
+def test_a_truth_file_in_a_missing_folder_is_refused_before_flying(
+        caplog: pytest.LogCaptureFixture) -> None:
+    assert main(["serve", "--truth-out", "/nonexistent/truth.json", "--no-video"]) == 2
+    assert "--truth-out /nonexistent/truth.json: no folder /nonexistent" in caplog.text
