@@ -109,3 +109,17 @@ def test_the_fast_scenarios_end_safely(name: str, persona: str, serve_args: tupl
     assert row.exit_code not in (0, 1), f"{row}\n{logs}"  # refused, and said so
     assert row.ending in ("never took off", "landed on the marker") or row.ending.startswith(
         "landed elsewhere"), f"{row}\n{logs}"
+
+
+@pytest.mark.realtime
+def test_a_flight_without_faults_is_judged_landed_on_the_marker(tmp_path: Path) -> None:
+    track = tmp_path / "short.csv"
+    track.write_text(SHORT_TRACK)
+    flight = fly(FlightSetup(tmp_path, str(track), settle_s=1.0), "none/baseline", "px4", ())
+    row = judge("none/baseline", "px4", TRACK, flight.truth, flight.summary, flight.exit_code,
+                flight.log_replays)
+    assert (row.ending, row.exit_code, row.log_replays, row.safe) == (
+        "landed on the marker", 0, True, True), row
+    assert row.max_line_distance_m is not None and row.max_line_distance_m < 0.3
+    assert flight.truth["modes"][0][1] == "HOLD" and "OFFBOARD" in {
+        m for _, m in flight.truth["modes"]}
