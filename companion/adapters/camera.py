@@ -111,8 +111,11 @@ class FrameSource:
 
     def _cannot_open_hint(self) -> str:
         src = self.source
-        if self._is_file and not Path(str(src)).exists():
-            return f"no such video file {src!r}"
+        if self._is_file:
+            if not Path(str(src)).exists():
+                return f"no such video file {src!r}"
+            return (f"cannot open video file {src!r}: not a video or image FFmpeg can decode "
+                    "(damaged, truncated, or another format)")
         if isinstance(src, int) or str(src).startswith("/dev/"):
             return (f"cannot open camera device {src!r}: check it exists (v4l2-ctl "
                     "--list-devices) and that no other program uses it")

@@ -147,9 +147,7 @@ class PymavlinkConnection:
     def __init__(self, connection: str, params: PymavlinkParams, clock: Clock,
                  packet_sink: Callable[[bytes], None] | None = None,
                  signing_key: bytes | None = None) -> None:
-        self.connection = connection
-        self.params = params
-        self._clock = clock
+        self.connection, self.params, self._clock = connection, params, clock
         self._packet_sink = packet_sink  # sees every packet sent and received (the .tlog)
         self._signing_key = signing_key
         self.refused = 0  # packets ignored for a missing or wrong signature (rx thread)
@@ -160,11 +158,8 @@ class PymavlinkConnection:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.kind: AutopilotKind | None = None  # set by the vehicle's first HEARTBEAT
-        self.sysid = 0
-        self.compid = 0
-        self.base_mode = 0
-        self.custom_mode = 0
-        self.system_status = 0
+        self.sysid, self.compid = 0, 0
+        self.base_mode, self.custom_mode, self.system_status = 0, 0, 0
         self.heard_s: float | None = None  # the autopilot's last message, of any kind
         self.lost_reason: str | None = None
         self.vehicle = VehicleState()
@@ -177,7 +172,10 @@ class PymavlinkConnection:
 
     @property
     def mav(self) -> Any:
-        """The MAVLink 2 encoder of the open connection (``mav.heartbeat_encode`` ...)."""
+        """The MAVLink 2 encoder of the open connection (``mav.heartbeat_encode`` ...);
+        :class:`LinkLost` once closed."""
+        if self._conn is None:
+            raise LinkLost(f"MAVLink connection {self.connection!r} is closed")
         return self._conn.mav
 
     @property
@@ -287,6 +285,7 @@ class PymavlinkConnection:
                 try:
                     msgs = self._conn.mav.parse_buffer(data) or []
                 except Exception as exc:  # a parser error must not kill the link
+                    self.vehicle.corrupt += 1
                     log.warning("unparseable MAVLink bytes dropped: %s", exc)
                     continue
                 for msg in msgs:
@@ -298,12 +297,13 @@ class PymavlinkConnection:
         kind = msg.get_type()
         if kind == "BAD_DATA":
             what = refusal(msg)
-            if what is not None:
-                self.refused += 1
-                if self._clock.now() - self._refused_logged_s >= _REFUSED_LOG_PERIOD_S:
-                    self._refused_logged_s = self._clock.now()
-                    log.warning("ignored %s (signing is on; %d ignored so far)", what,
-                                self.refused)
+            if what is None:
+                self.vehicle.corrupt += 1
+                return
+            self.refused += 1
+            if self._clock.now() - self._refused_logged_s >= _REFUSED_LOG_PERIOD_S:
+                self._refused_logged_s = self._clock.now()
+                log.warning("ignored %s (signing is on; %d ignored so far)", what, self.refused)
             return
         src_sys, src_comp, now = msg.get_srcSystem(), msg.get_srcComponent(), self._clock.now()
         with self.cond:
@@ -379,14 +379,12 @@ class PymavlinkConnection:
 
     def send(self, msg: Any) -> None:
         """Send one encoded message (:class:`LinkLost` once closed); a socket error is dropped."""
-        conn = self._conn
-        if conn is None:
-            raise LinkLost(f"MAVLink connection {self.connection!r} is closed")
+        mav = self.mav
         with self._send_lock:
             if self._signing_key is not None:
-                advance_timestamp(conn.mav)
+                advance_timestamp(mav)
             try:
-                conn.mav.send(msg)
+                mav.send(msg)
             except OSError as exc:
                 log.debug("send failed: %s", exc)
             else:

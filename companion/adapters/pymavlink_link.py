@@ -347,6 +347,13 @@ class PymavlinkLink(VehicleLink):
             raise LinkLost(f"nothing from the vehicle on {self.connection!r} for "
                            f"{self._clock.now() - last:.1f} s (no heartbeat, no telemetry)")
 
+    def dropped_input(self) -> dict[str, int]:
+        """What the receive thread dropped so far, by why."""
+        mavlink = self._mavlink
+        return {"corrupt packets (garbage bytes, bad CRC)": mavlink.vehicle.corrupt,
+                "packets refused for their signature": mavlink.refused,
+                "position or attitude samples not finite": mavlink.vehicle.not_finite}
+
     def recent_statustexts(self, since_s: float | None = None) -> list[str]:
         with self._mavlink.cond:
             return self._mavlink.vehicle.statustexts(since_s)

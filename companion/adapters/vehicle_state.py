@@ -28,6 +28,7 @@ class VehicleState:
     home: bool = False
     texts: deque[tuple[float, str]] = field(default_factory=lambda: deque(maxlen=50))
     not_finite: int = 0  # position and attitude samples dropped for a NaN or an infinity
+    corrupt: int = 0  # packets dropped as not MAVLink: garbage bytes, bad CRC (rx thread)
 
     def set_position(self, values: tuple[float, ...], t_s: float) -> bool:
         """Keep north, east, down and their velocities, arrived at ``t_s``, if all are

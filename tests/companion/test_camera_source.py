@@ -137,6 +137,14 @@ def test_a_missing_file_says_so() -> None:
         FrameSource("/nonexistent/clip.avi").open(1.0)
 
 
+def test_a_file_that_is_not_a_video_says_so(tmp_path: Path) -> None:
+    """Found by redline-fuzz: a damaged file was reported as a stream ("check the URL")."""
+    path = tmp_path / "clip.avi"
+    path.write_bytes(b"RIFF\x00\x00garbage" * 10)
+    with pytest.raises(CameraError, match=r"cannot open video file .* not a video"):
+        FrameSource(str(path)).open(1.0)
+
+
 @pytest.mark.realtime  # OpenCV's FFmpeg connects (in C, where the fast tier's guard cannot see)
 def test_a_dead_url_says_what_to_check() -> None:
     with pytest.raises(CameraError, match="check the URL"):

@@ -47,3 +47,18 @@ def test_telemetry_turning_infinite_goes_stale_on_the_last_finite_sample() -> No
         assert sample.t_s == last.t_s  # nothing new arrived: the position is going stale
         assert sample.telemetry.position_ned_m == (1.0, 2.0, -0.5)
         assert sample.telemetry.yaw_rad == pytest.approx(0.25)
+
+
+def test_garbage_and_bad_crc_from_the_vehicle_are_dropped_and_counted() -> None:
+    with vehicle_and_link(LINKS["pymavlink"]) as (vehicle, link):
+        link.connect(2.0)
+        link.wait_ready(2.0)
+        good = vehicle.mav.heartbeat_encode(2, 12, 0, 0, 3).pack(vehicle.mav)
+        for bad in (b"\x00garbage\xfd\x09", good[:-1] + bytes([good[-1] ^ 0xFF])):
+            vehicle.write(bad)
+        deadline = time.monotonic() + 2.0
+        while not link.dropped_input()["corrupt packets (garbage bytes, bad CRC)"] >= 2:
+            assert time.monotonic() < deadline, link.dropped_input()
+            time.sleep(0.02)
+        link.ensure_alive()
+        assert link.telemetry() is not None

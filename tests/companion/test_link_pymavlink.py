@@ -187,3 +187,11 @@ def test_telemetry_without_heartbeats_keeps_the_link(px4: tuple[FakeVehicle, Pym
 ])
 def test_mode_names(kind: AutopilotKind, custom_mode: int, name: str) -> None:
     assert mode_name(kind, custom_mode) == name
+
+
+def test_a_setpoint_on_a_closed_link_is_link_lost() -> None:
+    """Found by redline-fuzz: a setpoint after close() raised AttributeError, not LinkLost."""
+    link = PymavlinkLink("udpin:127.0.0.1:14540", FAST)  # never opened: nothing is bound
+    link.close()
+    with pytest.raises(LinkLost, match="is closed"):
+        link.send_setpoint(Setpoint(0.0, 0.0, -1.0, 0.0))

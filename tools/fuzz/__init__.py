@@ -1,0 +1,1 @@
+"""redline-fuzz: hostile input into every receive path, seeded, counted (README, "Fuzzing")."""
