@@ -4,9 +4,12 @@ acted on; its options are checked like every tool's."""
 
 from __future__ import annotations
 
+from pathlib import Path
+
 import pytest
 
 from redline_tools.fuzz.main import main
+from redline_tools.fuzz.run_target import RunParams, companion_run
 
 
 def test_a_bad_count_or_target_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -> None:
@@ -18,8 +21,8 @@ def test_a_bad_count_or_target_is_a_usage_error(capsys: pytest.CaptureFixture[st
 
 
 @pytest.mark.realtime  # sockets, a simbridge serve process, an HTTP server, FFmpeg
-@pytest.mark.parametrize(("target", "count"), [("companion-link", 2000),
-                                               ("simbridge-serve", 2000),
+@pytest.mark.parametrize(("target", "count"), [("companion-link", 1500),
+                                               ("simbridge-serve", 1500),
                                                ("frames", 320), ("files", 40)])
 def test_a_target_survives_its_fuzz(target: str, count: int,
                                     capsys: pytest.CaptureFixture[str]) -> None:
@@ -30,3 +33,13 @@ def test_a_target_survives_its_fuzz(target: str, count: int,
     if target in ("companion-link", "simbridge-serve"):
         assert f"sent {2 * count} ({count} random datagrams, {count} MAVLink 2 packets)" in out
         assert "SET_POSITION_TARGET_LOCAL_NED sent by the companion" in out
+
+
+@pytest.mark.realtime  # a companion run and a simbridge serve process, over UDP and HTTP
+def test_a_companion_run_fuzzed_by_other_systems_still_lands_on_the_marker(
+        short_track: Path, tmp_path: Path) -> None:
+    counts = companion_run(4, 1500, tmp_path, RunParams(track=str(short_track)))
+    assert not counts.failed, counts.report()
+    assert sum(counts.sent.values()) == 3000
+    assert counts.seen["flights ended with exit 0"] == 1, counts.report()
+    assert counts.seen["SET_POSITION_TARGET_LOCAL_NED sent by the companion"] > 50

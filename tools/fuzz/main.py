@@ -5,6 +5,9 @@ Targets (README, "Fuzzing"):
                    of the dialect, payloads with NaN, inf, +-1e30, extremes; half from the
                    vehicle's own ids) into a companion PymavlinkLink on UDP 127.0.0.1, flying a
                    real `python -m simbridge serve` and streaming setpoints from its telemetry
+  companion-run    the same (packets from other systems than the vehicle) into real
+                   `companion run` processes flying `simbridge serve` (its camera too), one
+                   flight after another until all are sent; each must end with its own exit code
   simbridge-serve  the same into the `simbridge serve` process, flown by a companion link
   frames           COUNT random and truncated frames into the IPS, random and truncated JPEG
                    and video files and an HTTP MJPEG stream of garbage into the camera source
@@ -27,17 +30,18 @@ import tempfile
 from collections.abc import Callable
 from pathlib import Path
 
-from . import file_targets, frame_targets, mavlink_targets
+from . import file_targets, frame_targets, mavlink_targets, run_target
 from .counts import Counts
 
 TARGETS: dict[str, Callable[[int, int, Path], Counts]] = {
     "companion-link": mavlink_targets.companion_link,
+    "companion-run": run_target.companion_run,
     "simbridge-serve": mavlink_targets.simbridge_serve,
     "frames": frame_targets.frames,
     "files": file_targets.files,
 }
-_DEFAULT_COUNTS = {"companion-link": 100_000, "simbridge-serve": 100_000, "frames": 2000,
-                   "files": 300}
+_DEFAULT_COUNTS = {"companion-link": 100_000, "companion-run": 100_000,
+                   "simbridge-serve": 100_000, "frames": 2000, "files": 300}
 
 
 def _count(text: str) -> int:
@@ -57,8 +61,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("targets", nargs="+", choices=sorted(TARGETS), metavar="TARGET",
                     help=f"what to fuzz: {', '.join(TARGETS)}")
     ap.add_argument("--count", type=_count, default=None,
-                    help="inputs of each kind (default: companion-link and simbridge-serve "
-                         "100000 datagrams + 100000 packets, frames 2000, files 300)")
+                    help="inputs of each kind (default: companion-link, companion-run and "
+                         "simbridge-serve 100000 datagrams + 100000 packets, frames 2000, "
+                         "files 300)")
     ap.add_argument("--seed", type=int, default=0, help="seed of every random choice "
                     "(default: %(default)s)")
     ap.add_argument("-v", "--verbose", action="store_true",

@@ -72,7 +72,7 @@ def simbridge_serve(seed: int, count: int, workdir: Path,
     return _fuzz("simbridge-serve", seed, count, workdir, params, to_serve=True)
 
 
-def _free_udp_port() -> int:
+def free_udp_port() -> int:
     with socket.socket(socket.AF_INET, socket.SOCK_DGRAM) as s:
         s.bind(("127.0.0.1", 0))
         return int(s.getsockname()[1])
@@ -82,7 +82,7 @@ def _fuzz(target: str, seed: int, count: int, workdir: Path, params: FlightParam
           to_serve: bool) -> Counts:
     counts = Counts(target)
     relay = Relay()
-    companion_port = _free_udp_port()
+    companion_port = free_udp_port()
     serve = ServeProcess(relay.port, workdir / "simbridge.log", seed)
     relay.start(companion_port)
     link = PymavlinkLink(f"udpin:127.0.0.1:{companion_port}")
@@ -105,8 +105,8 @@ def _fuzz(target: str, seed: int, count: int, workdir: Path, params: FlightParam
                              else (mav_apm, VEHICLE, (VEHICLE[0], COMPANION_COMPID)))
         send = relay.to_serve if to_serve else relay.to_companion
         relay.watch_gaps = True
-        _send_all(counts, PacketMaker(random.Random(seed), dialect, own, aim), count, send,
-                  params.rate_hz, serve)
+        send_fuzz(counts, PacketMaker(random.Random(seed), dialect, own, aim), count, send,
+                  params.rate_hz, alive=lambda: serve.alive)
         time.sleep(params.settle_s)
         relay.watch_gaps = False
         _check_alive(counts, link, relay, serve, telemetry=not to_serve)
@@ -173,21 +173,23 @@ class _Streamer:
                 self.counts.errors[f"send_setpoint: {reason(str(exc))}"] += 1
 
 
-def _send_all(counts: Counts, maker: PacketMaker, count: int, send: Callable[[bytes], None],
-              rate_hz: float, serve: ServeProcess) -> None:
+def send_fuzz(counts: Counts, maker: PacketMaker, count: int, send: Callable[[bytes], None],
+              rate_hz: float, first: int = 0, alive: Callable[[], bool] = lambda: True) -> int:
+    """Inputs ``first`` up to ``2 * count`` (``count`` datagrams, then ``count`` packets) at
+    ``rate_hz``, until ``alive()`` (asked every 100) is False; the index reached."""
     progress = Progress(counts.target, 2 * count)
     start = time.monotonic()
-    for i in range(2 * count):
+    for i in range(first, 2 * count):
         kind = "random datagrams" if i < count else "MAVLink 2 packets"
         data = maker.datagram() if i < count else maker.packet()[1]
         send(data)
         counts.sent[kind] += 1
         if i % 100 == 99:
             progress(i + 1)
-            time.sleep(max(0.0, start + (i + 1) / rate_hz - time.monotonic()))
-            if i % 5000 == 4999 and not serve.alive:
-                counts.crashes["simbridge serve exited while fuzzed"] += 1
-                return
+            time.sleep(max(0.0, start + (i + 1 - first) / rate_hz - time.monotonic()))
+            if not alive():
+                return i + 1
+    return 2 * count
 
 
 def _check_alive(counts: Counts, link: PymavlinkLink, relay: Relay, serve: ServeProcess,

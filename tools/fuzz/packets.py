@@ -4,10 +4,10 @@ A well-formed packet has a valid header, CRC (the message's CRC_EXTRA) and a mes
 receiver's dialect knows, and a payload of random values: floats drawn from NaN, +-inf,
 +-1e30, the float32 extremes, zeros, denormals and ordinary numbers, integers over their whole
 range, random bytes for strings; a quarter of them truncated (MAVLink 2 drops trailing zero
-bytes; docs/mavlink.md). Half of them come from the vehicle's (or client's) own sysid and
-compid, and half of those that address a target (``target_system``/``target_component``) are
-addressed to the receiver, so that a receiver that checks where a packet comes from, or whom it
-is for, still has to act on it.
+bytes; docs/mavlink.md). Half of them (by default) come from the vehicle's (or client's) own
+sysid and compid, and half of those that address a target (``target_system``,
+``target_component``) are addressed to the receiver, so that a receiver that checks where a
+packet comes from, or whom it is for, still has to act on it.
 """
 
 from __future__ import annotations
@@ -34,14 +34,16 @@ class PacketMaker:
     """Random datagrams and MAVLink 2 packets from one seeded :class:`random.Random`.
 
     ``dialect`` is the receiver's pymavlink dialect module; ``own`` the (sysid, compid) a
-    receiver trusts, used for half the packets; ``target`` the receiver's own ids.
+    receiver trusts, used for a share ``own_share`` of the packets (the others come from other
+    systems); ``target`` the receiver's own ids.
     """
 
     def __init__(self, rng: random.Random, dialect: ModuleType, own: tuple[int, int],
-                 target: tuple[int, int]) -> None:
+                 target: tuple[int, int], own_share: float = 0.5) -> None:
         self.rng = rng
         self.own = own
         self.target = target
+        self.own_share = own_share
         self._messages = sorted(dialect.mavlink_map.items())
         self._seq = 0
 
@@ -64,8 +66,8 @@ class PacketMaker:
                                        strict=True))
         if rng.random() < 0.25:
             payload = payload[:rng.randrange(1, len(payload) + 1)]
-        sysid, compid = self.own if rng.random() < 0.5 else (rng.randrange(256),
-                                                             rng.randrange(256))
+        sysid, compid = self.own if rng.random() < self.own_share else (
+            (self.own[0] + rng.randrange(1, 256)) % 256, rng.randrange(256))  # another system
         self._seq = (self._seq + 1) & 0xFF
         header = struct.pack("<BBBBBBBHB", MAGIC_V2, len(payload), 0, 0, self._seq, sysid,
                              compid, msg_id & 0xFFFF, msg_id >> 16)

@@ -129,15 +129,18 @@ def _parse(parser: Any, data: bytes) -> list[Any]:
 
 
 class ServeProcess:
-    """``python -m simbridge serve`` sending to ``relay_port``, logging to ``log``."""
+    """``python -m simbridge serve`` on ``track`` sending to ``relay_port``, logging to
+    ``log``; with ``video``, its camera and MJPEG stream on a free port, else none."""
 
-    def __init__(self, relay_port: int, log: Path, seed: int) -> None:
+    def __init__(self, relay_port: int, log: Path, seed: int, video: bool = False,
+                 track: str = "mathworks_default") -> None:
         self.log = log
         with log.open("wb") as out:
             self.proc = subprocess.Popen(
                 [sys.executable, "-m", "simbridge", "serve", "--mavlink",
-                 f"udpout:127.0.0.1:{relay_port}", "--no-gcs", "--no-video", "--seed",
-                 str(seed)], stdout=out, stderr=subprocess.STDOUT)
+                 f"udpout:127.0.0.1:{relay_port}", "--no-gcs", "--seed", str(seed),
+                 "--track", track, *(["--video-port", "0"] if video else ["--no-video"])],
+                stdout=out, stderr=subprocess.STDOUT)
 
     @property
     def alive(self) -> bool:
