@@ -41,7 +41,7 @@ TARGETS: dict[str, Callable[[int, int, Path], Counts]] = {
     "files": file_targets.files,
 }
 _DEFAULT_COUNTS = {"companion-link": 100_000, "companion-run": 100_000,
-                   "simbridge-serve": 100_000, "frames": 2000, "files": 300}
+                   "simbridge-serve": 100_000, "frames": 4000, "files": 1000}
 
 
 def _count(text: str) -> int:
@@ -62,8 +62,8 @@ def main(argv: list[str] | None = None) -> int:
                     help=f"what to fuzz: {', '.join(TARGETS)}")
     ap.add_argument("--count", type=_count, default=None,
                     help="inputs of each kind (default: companion-link, companion-run and "
-                         "simbridge-serve 100000 datagrams + 100000 packets, frames 2000, "
-                         "files 300)")
+                         "simbridge-serve 100000 datagrams + 100000 packets, frames 4000, "
+                         "files 1000)")
     ap.add_argument("--seed", type=int, default=0, help="seed of every random choice "
                     "(default: %(default)s)")
     ap.add_argument("-v", "--verbose", action="store_true",
