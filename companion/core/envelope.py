@@ -5,6 +5,9 @@
   ``max_speed_m_s``, and position steps that no vehicle could make: more than
   ``max_speed_m_s`` x the time since the last admitted sample, plus ``jump_margin_m`` for the
   estimator's noise. The first admitted position is the take-off point, the fence's centre.
+  A jump latches (:attr:`SafetyEnvelope.jumped`): the estimate has moved to another frame
+  (an estimator reset), where the take-off point, the fence and the floor flown no longer
+  are, so every later sample is refused too and the pilot lands at once.
 * The fence is a horizontal circle of ``fence_radius_m`` around the take-off point, from the
   floor (down = 0, as the whole core assumes) up to ``fence_height_m``. :meth:`contains` says
   whether a setpoint is finite and inside it; a planned setpoint that is not is a fault, and
@@ -33,6 +36,7 @@ class SafetyEnvelope:
         self._radius_sq = params.fence_radius_m ** 2
         self._floor_m, self._ceiling_m = 0.0, -params.fence_height_m  # down coordinates
         self._speed_sq = params.max_speed_m_s ** 2
+        self.jumped: str | None = None  # why the position estimate is no longer trusted
 
     def admit(self, t_s: float, telemetry: Telemetry) -> str | None:
         """None if the core may act on ``telemetry``; otherwise why it may not."""
@@ -73,6 +77,8 @@ class SafetyEnvelope:
         return Setpoint(north, east, down, setpoint.yaw_rad)
 
     def _refusal(self, t_s: float, tel: Telemetry) -> str | None:
+        if self.jumped is not None:
+            return self.jumped
         p = self.params
         north, east, down = tel.position_ned_m
         vn, ve, vd = tel.velocity_ned_m_s
@@ -92,6 +98,7 @@ class SafetyEnvelope:
             dt = t_s - last_s
             reach = p.max_speed_m_s * (dt if dt > 0.0 else 0.0) + p.jump_margin_m
             if dn * dn + de * de + dd * dd > reach * reach:
-                return (f"position jumped {math.sqrt(dn * dn + de * de + dd * dd):.3g} m in "
-                        f"{t_s - last_s:.3g} s")
+                self.jumped = (f"position jumped {math.sqrt(dn * dn + de * de + dd * dd):.3g} m "
+                               f"in {t_s - last_s:.3g} s (the position estimate moved)")
+                return self.jumped
         return None

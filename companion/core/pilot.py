@@ -7,7 +7,8 @@ lockstep simulation and replay exact.
 
 Every step passes the safety envelope (:mod:`companion.core.envelope`): refused telemetry is
 not acted on (the pilot holds on the last admitted sample), and every setpoint is kept inside
-the fence around the take-off point; either fault holds, then lands after ``lost_hold_s``.
+the fence around the take-off point; either fault holds, then lands after ``lost_hold_s``. A
+position estimate that jumped lands at once.
 """
 
 from __future__ import annotations
@@ -100,6 +101,9 @@ class Pilot:
     def step(self, t_s: float, telemetry: Telemetry) -> Decision:
         """One planner period: update the state machine and plan the setpoint."""
         refusal = self.envelope.admit(t_s, telemetry)
+        if refusal is not None and self.envelope.jumped is not None:
+            # nothing the core knows fits the moved estimate: land at once, where it is
+            self.mission.abort(t_s, f"{refusal}; landing at once")
         if refusal is None:
             self._telemetry = telemetry
         elif self._telemetry is None:

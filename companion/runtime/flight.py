@@ -53,6 +53,7 @@ class Flight:
         self.landed_since: float | None = None
         self.touchdown: tuple[float, float, float] | None = None  # t, north, east
         self.land_retry_s: float | None = None
+        self.land_refused_s: float | None = None  # when the land command was first refused
         self.frame_error_logged = False
         self.last_tick_s: float | None = None
         self.grace_until_s = -1.0  # after a stall of this process: let the link catch up
@@ -102,8 +103,10 @@ class Flight:
                 self.link.ensure_alive()
         except LinkLost as exc:
             self.streamer.stop()
-            return self._outcome(ExitCode.LINK_LOST, f"{exc}; the autopilot's own link-loss "
-                                 "failsafe is in charge")
+            before = (f" (before it: {self.landing_for[1]}; landing was asked)"
+                      if self.landing_for else "")
+            return self._outcome(ExitCode.LINK_LOST, f"{exc}{before}; the autopilot's own "
+                                 "link-loss failsafe is in charge")
         if self.status.interrupts > self.seen_interrupts:
             self.seen_interrupts = self.status.interrupts
             outcome = self._on_interrupt(now)
@@ -185,10 +188,23 @@ class Flight:
         return None
 
     def _left_offboard(self) -> Outcome:
+        """The autopilot took the vehicle (a pilot's switch, a failsafe): let go, and say why
+        once its explanation has had time to arrive (a STATUSTEXT, or the position going
+        stale, trails the mode in the heartbeat)."""
         self.streamer.stop()
+        timeout = self.runtime.telemetry_timeout_s
+        self.clock.sleep(timeout + 0.1)
+        mode, said = self.link.flight_mode, self._said()
+        handed = f"; handed to the autopilot ({mode}): the companion stopped commanding"
+        sample = self.link.telemetry()
+        if sample is None or self.clock.now() - sample.t_s > timeout:
+            return self._outcome(ExitCode.LINK_LOST, "position telemetry stopped (no position "
+                                 f"estimate) and the vehicle left offboard control{said}{handed}")
+        texts = self.link.recent_statustexts(since_s=self.clock.now() - 5.0)
+        battery = any("battery" in t.lower() for t in texts)
+        why = "; the autopilot's battery failsafe took over" if battery else ""
         return self._outcome(ExitCode.LEFT_OFFBOARD, "the vehicle left offboard control (now "
-                             f"{self.link.flight_mode}){self._said()}; the companion stopped "
-                             "commanding and left it to the autopilot")
+                             f"{mode}){why}{said}{handed}")
 
     def _said(self) -> str:
         texts = self.link.recent_statustexts(since_s=self.clock.now() - 5.0)
@@ -214,19 +230,40 @@ class Flight:
         try:
             self.link.land()
         except CommandRefused as exc:
+            self.land_refused_s = now if self.land_refused_s is None else self.land_refused_s
+            if now - self.land_refused_s >= self.runtime.land_refused_give_up_s:
+                return self._land_given_up(exc)
             log.error("%s; holding position and asking again in 2 s", exc)
             hold = self.pilot.hold_setpoint()
             if hold is not None:
                 self.streamer.update(hold)
             self.streamer.start()
-            self.land_retry_s = now + 2.0
+            self.land_retry_s = self.clock.now() + 2.0  # after the refusal: an unanswered
+            # command blocks for seconds, and the loop must run (and check the link) between
         except LinkLost as exc:
             return self._outcome(ExitCode.LINK_LOST, f"{message}; then {exc}")
         else:
             self.streamer.stop()
             self.land_retry_s = None
-        self._enter(_Phase.LANDING, now)
+        if self.phase is not _Phase.LANDING:
+            self._enter(_Phase.LANDING, now)
         return None
+
+    def _land_given_up(self, exc: CommandRefused) -> Outcome:
+        """Landing refused for ``land_refused_give_up_s``: leave the vehicle holding under the
+        autopilot (its hold mode, or, if that is refused too, its last setpoint)."""
+        code, message = self.landing_for or (ExitCode.OK, "")
+        why = "centred on the marker" if code is ExitCode.OK else message
+        try:
+            self.link.hold()
+            then = f"the vehicle is left holding in {self.link.flight_mode}"
+        except LinkError as hold_exc:
+            then = (f"hold refused too ({hold_exc}): the vehicle is left on its last setpoint, "
+                    "to the autopilot's setpoint-loss failsafe")
+        self.streamer.stop()
+        return self._outcome(ExitCode.COMMAND_REFUSED, f"{why}, but landing was refused for "
+                             f"{self.runtime.land_refused_give_up_s:.0f} s ({exc}); {then}; "
+                             "handed to the autopilot: land it from the ground station")
 
     def _landing(self, now: float, tel: Telemetry | None) -> Outcome | None:
         """Wait for touch-down and disarm; ``tel`` is None while position telemetry is stale."""

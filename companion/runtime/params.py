@@ -19,6 +19,8 @@ class RuntimeParams:
     takeoff_timeout_s: float = 20.0  # ours; a 1.1 m climb takes a few seconds
     telemetry_timeout_s: float = 0.5  # no position for this long: trouble; ours
     land_timeout_s: float = 30.0  # from the land command to disarmed; ours
+    land_refused_give_up_s: float = 10.0  # a refused land is asked again every 2 s this long,
+    # holding meanwhile; then the vehicle is left holding under the autopilot (ours)
     disarm_after_landed_s: float = 1.0  # on the ground this long: disarm (ArduPilot waits 10 s)
     max_time_s: float = 300.0  # take-off to landing; ours
     on_interrupt: str = "land"  # Ctrl-C: "land" or "hold"
@@ -32,5 +34,5 @@ class RuntimeParams:
             raise ValueError(f"on_interrupt must be 'land' or 'hold', not {self.on_interrupt!r}")
         if min(self.connect_timeout_s, self.ready_timeout_s, self.camera_timeout_s,
                self.takeoff_timeout_s, self.telemetry_timeout_s, self.land_timeout_s,
-               self.max_time_s) <= 0:
+               self.land_refused_give_up_s, self.max_time_s) <= 0:
             raise ValueError("timeouts must be > 0")

@@ -7,9 +7,9 @@ bit. The MAVLink personas (PX4, ArduPilot Copter) only translate messages to and
 (docs/mavlink.md). The :class:`Autopilot` owns the flight state (armed, mode, landed state,
 failsafe) and its transitions; its parts keep the rest: the estimate (:mod:`.estimate`), the
 setpoints each mode flies (:mod:`.targets`), the offboard stream (:mod:`.offboard`), touch-down
-detection (:mod:`.landing`), auto-disarm (:mod:`.disarm`) and the messages (:mod:`.events`).
-
-The physics rate and its arithmetic are in :mod:`.physics_rate`.
+detection (:mod:`.landing`), auto-disarm (:mod:`.disarm`), the messages (:mod:`.events`), the
+physics rate (:mod:`.physics_rate`). Faults on purpose come through :meth:`Autopilot.failsafe`
+and :meth:`Autopilot.shift_estimate` (:mod:`simbridge.mavlink.fault_injection`).
 """
 
 from __future__ import annotations
@@ -140,10 +140,8 @@ class Autopilot:
         if not self._armed:
             return self._accept()
         if self._landed != LandedState.ON_GROUND and not force:
-            return self._refuse(
-                t_s, CommandResult.DENIED,
-                "Disarming denied: not landed (land first, or force-disarm to cut the motors)",
-            )  # fmt: skip
+            return self._refuse(t_s, CommandResult.DENIED, "Disarming denied: not landed "
+                                "(land first, or force-disarm to cut the motors)")
         if self._landed == LandedState.ON_GROUND:
             self._disarm(t_s, "Disarmed", Severity.INFO)
         else:
@@ -163,10 +161,8 @@ class Autopilot:
                 t_s, r.takeoff_refusal, "Takeoff denied: switch to GUIDED (offboard) mode first"
             )
         if not (math.isfinite(alt) and 0.1 <= alt <= 10.0):
-            return self._refuse(
-                t_s, r.takeoff_refusal,
-                f"Takeoff denied: altitude {alt} m must be 0.1..10 m above the floor",
-            )  # fmt: skip
+            return self._refuse(t_s, r.takeoff_refusal, f"Takeoff denied: altitude {alt} m "
+                                "must be 0.1..10 m above the floor")
         self._setpoints.take_off_here(self._est, alt, self.vehicle.d_m, self._current_yaw())
         self._landed = LandedState.TAKEOFF
         if not r.takeoff_in_offboard:
@@ -273,7 +269,7 @@ class Autopilot:
 
     def ground_truth(self) -> VehicleTelemetry:
         """The same snapshot from the true state (for the camera, metrics and tests)."""
-        if self._truth_cache is None and not self._estimator.noise.enabled:
+        if self._truth_cache is None and self._estimator.exact:
             self._truth_cache = self.telemetry()  # the estimate is the truth, copied each step
         if self._truth_cache is None:
             v = self.vehicle
@@ -337,12 +333,20 @@ class Autopilot:
             self._landed = LandedState.LANDING
 
     def _offboard_lost(self, t_s: float) -> None:
-        self._failsafe = "offboard setpoints lost"
-        self._say(t_s, Severity.CRITICAL, self._stream.loss_text(t_s))
-        if self.rules.offboard_loss_action == FlightMode.LAND:
-            self._enter_land()
-        else:
-            self._enter_hold()
+        land = self.rules.offboard_loss_action == FlightMode.LAND
+        self.failsafe(t_s, "offboard setpoints lost", self._stream.loss_text(t_s), land)
+
+    def failsafe(self, t_s: float, reason: str, text: str, land: bool) -> None:
+        """A failsafe fires: say ``text``, then land (``land``) or hold where the vehicle is."""
+        self._failsafe = reason
+        self._say(t_s, Severity.CRITICAL, text)
+        self._enter_land() if land else self._enter_hold()
+
+    def shift_estimate(self, north_m: float) -> None:
+        """The estimate jumps ``north_m`` north and stays offset (an estimator reset)."""
+        self._estimator.offset_north_m += north_m
+        self._estimator.update(self.vehicle)
+        self._tel_cache = self._truth_cache = None
 
     def _disarm(self, t_s: float, text: str, severity: Severity) -> None:
         self._armed = False

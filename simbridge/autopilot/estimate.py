@@ -35,6 +35,7 @@ class NoisyEstimator:
     def __init__(self, noise: EstimateNoise, dt_s: float, seed: int) -> None:
         self.noise = noise
         self.state = EstimatedState()
+        self.offset_north_m = 0.0  # a jump of the estimate that stays (an estimator reset)
         self._rng = np.random.default_rng(seed)
         self._normals: list[list[float]] = []
         self._errors = [0.0] * 6  # north, east, down position; north, east, down velocity
@@ -42,11 +43,16 @@ class NoisyEstimator:
         b = math.sqrt(1.0 - a * a)
         self._gains = (a, b * noise.position_std_m, b * noise.velocity_std_m_s)
 
+    @property
+    def exact(self) -> bool:
+        """The estimate is the truth: no noise, no offset."""
+        return not self.noise.enabled and self.offset_north_m == 0.0
+
     def update(self, v: KinematicState) -> None:
         e = self.state
         e.qw, e.qx, e.qy, e.qz = v.qw, v.qx, v.qy, v.qz
         e.p_rad_s, e.q_rad_s, e.r_rad_s = v.p_rad_s, v.q_rad_s, v.r_rad_s
-        if not self.noise.enabled:
+        if self.exact:
             e.n_m, e.e_m, e.d_m = v.n_m, v.e_m, v.d_m
             e.vn_m_s, e.ve_m_s, e.vd_m_s = v.vn_m_s, v.ve_m_s, v.vd_m_s
             return
@@ -61,5 +67,5 @@ class NoisyEstimator:
         s[3] = a * s[3] + bv * w[3]
         s[4] = a * s[4] + bv * w[4]
         s[5] = a * s[5] + bv * w[5]
-        e.n_m, e.e_m, e.d_m = v.n_m + s[0], v.e_m + s[1], v.d_m + s[2]
+        e.n_m, e.e_m, e.d_m = v.n_m + s[0] + self.offset_north_m, v.e_m + s[1], v.d_m + s[2]
         e.vn_m_s, e.ve_m_s, e.vd_m_s = v.vn_m_s + s[3], v.ve_m_s + s[4], v.vd_m_s + s[5]

@@ -13,9 +13,10 @@ import math
 import os
 import signal
 import threading
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from types import FrameType
+from typing import TypeVar
 
 from redline_mavlink.signing import KEY_ENV, signing_key_arg
 from simbridge.realtime.video import MjpegServer
@@ -27,6 +28,20 @@ log = logging.getLogger(__name__)
 DEFAULT_VIDEO_PORT = 8090  # ours: clear of RTSP's 8554, QGC's UDP 5600 and the usual 8080
 
 ArgumentGroup = argparse.ArgumentParser | argparse._ArgumentGroup
+T = TypeVar("T")
+
+
+def usage_type(parse: Callable[[str], T]) -> Callable[[str], T]:
+    """An argparse type from a parser that raises ValueError: its message is the usage error."""
+
+    def checked(text: str) -> T:
+        try:
+            return parse(text)
+        except ValueError as exc:
+            raise argparse.ArgumentTypeError(str(exc)) from exc
+
+    checked.__name__ = parse.__name__  # argparse names the type in its own messages
+    return checked
 
 
 def finite_arg(text: str) -> float:

@@ -24,6 +24,7 @@ from contextlib import ExitStack
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
+from simbridge.cli.autopilot_faults import add_autopilot_fault_arguments, fault_injection
 from simbridge.cli.options import (
     add_camera_size_argument,
     add_duration_argument,
@@ -36,10 +37,11 @@ from simbridge.cli.options import (
     open_video,
     parse_camera_size,
     stop_on_signals,
+    usage_type,
 )
 from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.geo import Home, parse_home
+from simbridge.mavlink.geo import parse_home
 from simbridge.mavlink.link import LinkOpenError, MavlinkLink
 from simbridge.mavlink.persona import Persona
 from simbridge.mavlink.px4 import px4_persona
@@ -78,7 +80,7 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
                    help="MAVLink system id of the vehicle")
     add_signing_argument(g, "every packet that is not signed with it, on every link "
                          "(commands, setpoints, parameters, heartbeats alike)")
-    g.add_argument("--home", metavar="LAT,LON,ALT", type=_home,
+    g.add_argument("--home", metavar="LAT,LON,ALT", type=usage_type(parse_home),
                    default="47.397742,8.545594,488.0",
                    help="where local (0, 0, 0) is, degrees and metres AMSL (PX4 SITL's home)")
     g.add_argument("--stream-rate", metavar="HZ", type=float, default=0.0,
@@ -107,14 +109,8 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     add_video_arguments(g)
     g.add_argument("--no-video", action="store_true",
                    help="no camera, no video server, no camera component")
+    add_autopilot_fault_arguments(parser)
     add_duration_argument(parser)
-
-
-def _home(text: str) -> Home:
-    try:
-        return parse_home(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
 def _rules(args: argparse.Namespace) -> AutopilotRules:
@@ -187,6 +183,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
         persona = ardupilot_persona(ap, args.home, args.sysid, time.time(), args.stream_rate)
     else:
         persona = px4_persona(ap, args.home, args.sysid, time.time())
+    persona.faults = fault_injection(args, persona.stack)
     links = []
     for link_id, (conn, profile) in enumerate(_connections(args)):
         link = MavlinkLink(conn, args.sysid, args.bind, profile, signing_key=args.signing_key,

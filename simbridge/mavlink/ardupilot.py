@@ -42,6 +42,8 @@ HOLD_MODES = frozenset({STABILIZE, ALT_HOLD, LOITER, POSHOLD, BRAKE})
 _GUIDED_FLAG_MODES = frozenset({AUTO, GUIDED, LOITER, RTL, POSHOLD, BRAKE, SMART_RTL, 7, 19, 23})
 MODE_NAMES = {v: k[len("COPTER_MODE_"):] for k, v in vars(mavlink2).items()
               if k.startswith("COPTER_MODE_") and k != "COPTER_MODE_ENUM_END"}
+_PILOT_MODES = {"loiter": LOITER, "land": LAND, "althold": ALT_HOLD, "poshold": POSHOLD,
+                "stabilize": STABILIZE, "brake": BRAKE}  # what a pilot's mode switch picks
 COPTER_VERSION = (4, 5, 7)  # the ArduCopter release whose behaviour this persona follows
 FORCE_ARM_MAGIC = 2989  # ArduPilot's force arm/disarm magic number
 CAPABILITIES = (
@@ -176,6 +178,15 @@ class ArduPilotStack:
         code = self._switch(p, t_s, int(msg.custom_mode))
         reply(M.MAVLink_command_ack_message(M.MAVLINK_MSG_ID_SET_MODE, code, 0, 0,
                                             msg.get_srcSystem(), msg.get_srcComponent()))
+
+    def pilot_modes(self) -> tuple[str, ...]:
+        return tuple(_PILOT_MODES)
+
+    def pilot_switch(self, p: PersonaContext, t_s: float, name: str) -> int:
+        return self._switch(p, t_s, _PILOT_MODES[name])
+
+    def asks_to_land(self, c: CommandArgs) -> bool:
+        return round(c.p(2)) == LAND
 
     # ------------------------------------------------------------ arming, take-off
     def arm_result(self, r: CommandResult) -> int:

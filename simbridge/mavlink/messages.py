@@ -38,6 +38,8 @@ SENSORS = (
 )
 BATTERY_VOLTAGE_MV = 3_800  # the Mambo's 1S LiPo, nominal; the simulation never drains it
 BATTERY_REMAINING_PCT = 100
+# the low-battery fault: below PX4's critical level (BAT_CRIT_THR 7 %), a 1S cell near empty
+LOW_BATTERY_VOLTAGE_MV, LOW_BATTERY_REMAINING_PCT = 3_450, 6
 
 
 def time_boot_ms(t_s: float) -> int:
@@ -132,22 +134,31 @@ def extended_sys_state(tel: VehicleTelemetry) -> mav.MAVLink_extended_sys_state_
     )
 
 
-def sys_status(armable: bool) -> mav.MAVLink_sys_status_message:
+def _battery(low: bool) -> tuple[int, int]:
+    """(voltage in mV, remaining %)."""
+    if low:
+        return LOW_BATTERY_VOLTAGE_MV, LOW_BATTERY_REMAINING_PCT
+    return BATTERY_VOLTAGE_MV, BATTERY_REMAINING_PCT
+
+
+def sys_status(armable: bool, battery_low: bool = False) -> mav.MAVLink_sys_status_message:
     health = SENSORS | (mav.MAV_SYS_STATUS_PREARM_CHECK if armable else 0)
+    voltage_mv, remaining_pct = _battery(battery_low)
     return mav.MAVLink_sys_status_message(
         SENSORS | mav.MAV_SYS_STATUS_PREARM_CHECK,
         SENSORS | mav.MAV_SYS_STATUS_PREARM_CHECK,
         health,
         200,  # load 20 %
-        BATTERY_VOLTAGE_MV,
+        voltage_mv,
         -1,  # current: not measured
-        BATTERY_REMAINING_PCT,
+        remaining_pct,
         0, 0, 0, 0, 0, 0,
     )
 
 
-def battery_status() -> mav.MAVLink_battery_status_message:
-    voltages = [BATTERY_VOLTAGE_MV] + [65535] * 9  # one cell, the rest unused
+def battery_status(low: bool = False) -> mav.MAVLink_battery_status_message:
+    voltage_mv, remaining_pct = _battery(low)
+    voltages = [voltage_mv] + [65535] * 9  # one cell, the rest unused
     return mav.MAVLink_battery_status_message(
         0,
         mav.MAV_BATTERY_FUNCTION_ALL,
@@ -157,7 +168,9 @@ def battery_status() -> mav.MAVLink_battery_status_message:
         -1,
         -1,
         -1,
-        BATTERY_REMAINING_PCT,
+        remaining_pct,
+        charge_state=(mav.MAV_BATTERY_CHARGE_STATE_CRITICAL if low
+                      else mav.MAV_BATTERY_CHARGE_STATE_OK),
     )
 
 

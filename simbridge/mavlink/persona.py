@@ -26,6 +26,7 @@ from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, Severity
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.mavlink import messages
+from simbridge.mavlink.fault_injection import IGNORE, FaultInjection
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.messages import Message, Reply
 from simbridge.mavlink.stack import CommandArgs, FlightStack
@@ -78,6 +79,7 @@ class Persona:
         }
         self._schedules: dict[str, StreamSchedule] = {}
         self.bad_commands = 0  # commands answered FAILED for parameters no handler could use
+        self.faults = FaultInjection(())  # faults on purpose (simbridge serve --autopilot-fault)
 
     @property
     def name(self) -> str:
@@ -103,6 +105,18 @@ class Persona:
             self._schedules[link_name] = sched
         return sched
 
+    def step_faults(self, t_s: float) -> None:
+        """Start the faults due at ``t_s``; after a reboot the links start afresh, with the
+        stack's default stream rates."""
+        self.faults.step(self, self.stack, t_s)
+        if self.faults.rebooted:
+            self.faults.rebooted = False
+            self._schedules.clear()
+
+    def silent(self, t_s: float) -> bool:
+        """Rebooting: nothing is sent or heard."""
+        return self.faults.silent(t_s)
+
     def pop_broadcasts(self, t_s: float) -> list[Message]:
         """STATUSTEXT from the autopilot's events and the persona's own notes, oldest first."""
         for ev in self.ap.pop_events():
@@ -115,6 +129,8 @@ class Persona:
 
     def stream_message(self, msg_id: int, t_s: float, tel: VehicleTelemetry) -> Message | None:
         """One telemetry message by id, from the snapshot ``tel``; None if there is nothing."""
+        if self.faults.withholds(msg_id, t_s):
+            return None
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
             return messages.attitude(tel)
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
@@ -130,9 +146,9 @@ class Persona:
         if msg_id == M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE:
             return messages.extended_sys_state(tel)
         if msg_id == M.MAVLINK_MSG_ID_SYS_STATUS:
-            return messages.sys_status(armable=tel.failsafe_reason is None)
+            return messages.sys_status(tel.failsafe_reason is None, self.faults.battery_low(t_s))
         if msg_id == M.MAVLINK_MSG_ID_BATTERY_STATUS:
-            return messages.battery_status()
+            return messages.battery_status(self.faults.battery_low(t_s))
         if msg_id == M.MAVLINK_MSG_ID_SYSTEM_TIME:
             return messages.system_time(t_s, self.unix_time_at_start_s + t_s)
         if msg_id == M.MAVLINK_MSG_ID_HOME_POSITION:
@@ -201,7 +217,14 @@ class Persona:
         handler = self._commands.get(args.command)
         follow: list[Message] = []
         code: int
-        if handler is None:
+        faulty = self.faults.commands.answer(self.stack, args)
+        if faulty == IGNORE:
+            log.info("command %d ignored (--ignore-command)", args.command)
+            return
+        if faulty is not None:
+            code = faulty
+            self.say(t_s, Severity.WARNING, f"Command {args.command} denied (--refuse-command)")
+        elif handler is None:
             code = CommandResult.UNSUPPORTED
             log.info("command %d from %d/%d unsupported", args.command, args.src_system,
                      args.src_component)

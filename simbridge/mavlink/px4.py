@@ -90,6 +90,8 @@ CAPABILITIES = (  # docs/mavlink.md: what PX4 advertises and MAVSDK checks
     | M.MAV_PROTOCOL_CAPABILITY_SET_POSITION_TARGET_LOCAL_NED
     | M.MAV_PROTOCOL_CAPABILITY_SET_ATTITUDE_TARGET
 )
+_PILOT_MODES = {"hold": (MAIN_AUTO, SUB_LOITER), "position": (MAIN_POSCTL, 0),
+                "land": (MAIN_AUTO, SUB_LAND)}  # what a pilot's mode switch picks, by name
 _OBL_ACTION = {FlightMode.HOLD: 0, FlightMode.LAND: 4}  # COM_OBL_RC_ACT: 0 position, 4 land
 
 
@@ -110,6 +112,10 @@ class Px4Stack:
     param_encoding = ParamEncoding.BYTEWISE
     force_disarm_magic = 21196  # PX4/MAVSDK force-disarm magic number
     set_position_frames = frozenset({M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_NED})
+
+    def __init__(self) -> None:
+        self._hold_mode = MODE_OF[FlightMode.HOLD]  # shown while holding: AUTO.LOITER or
+        # POSCTL (a pilot's switch to Position mode with the sticks centred holds still)
 
     def make_params(self, ap: Autopilot, sysid: int) -> ParamTable:
         r = ap.rules
@@ -156,7 +162,10 @@ class Px4Stack:
             status = M.MAV_STATE_CRITICAL
         else:
             status = M.MAV_STATE_ACTIVE if ap.armed else M.MAV_STATE_STANDBY
-        return base, MODE_OF[ap.mode], status
+        return base, self._shown(ap), status
+
+    def _shown(self, ap: Autopilot) -> int:
+        return self._hold_mode if ap.mode is FlightMode.HOLD else MODE_OF[ap.mode]
 
     def autopilot_version(self, sysid: int) -> Message:
         return messages.autopilot_version(CAPABILITIES, PX4_VERSION, sysid)
@@ -166,11 +175,12 @@ class Px4Stack:
         """Switch to PX4 mode (main, sub); the MAV_RESULT."""
         ap = p.ap
         wanted = custom_mode(main, sub if main == MAIN_AUTO else 0)
-        if wanted == MODE_OF[ap.mode]:
+        if wanted == self._shown(ap):
             return CommandResult.ACCEPTED
         if main == MAIN_OFFBOARD:
             return ap.set_mode(t_s, FlightMode.OFFBOARD)
         if main == MAIN_AUTO and sub == SUB_LOITER:
+            self._hold_mode = wanted
             return ap.set_mode(t_s, FlightMode.HOLD)
         if main == MAIN_AUTO and sub == SUB_LAND:
             return ap.land(t_s)
@@ -197,6 +207,21 @@ class Px4Stack:
         # PX4 turns SET_MODE into a DO_SET_MODE command and acknowledges that command.
         reply(M.MAVLink_command_ack_message(M.MAV_CMD_DO_SET_MODE, code, 0, 0,
                                             msg.get_srcSystem(), msg.get_srcComponent()))
+
+    def pilot_modes(self) -> tuple[str, ...]:
+        return tuple(_PILOT_MODES)
+
+    def pilot_switch(self, p: PersonaContext, t_s: float, name: str) -> int:
+        main, sub = _PILOT_MODES[name]
+        if main == MAIN_POSCTL:  # no RC sticks to fly with: Position mode holds still
+            p.say(t_s, Severity.INFO, "Position mode (pilot's switch)")
+            result = p.ap.set_mode(t_s, FlightMode.HOLD)
+            self._hold_mode = custom_mode(MAIN_POSCTL)
+            return result
+        return self._switch(p, t_s, main, sub)
+
+    def asks_to_land(self, c: CommandArgs) -> bool:
+        return round(c.p(2)) == MAIN_AUTO and round(c.p(3)) in (SUB_LAND, SUB_PRECLAND)
 
     # ------------------------------------------------------------ arming, take-off, targets
     def arm_refusal(self, p: PersonaContext, t_s: float) -> int | None:

@@ -6,7 +6,8 @@ broadcast camera request) it goes to the :class:`CameraComponent`; everything el
 persona. Replies go back on the link the request came in on, from the answering component.
 :meth:`MavlinkServer.emit` sends the 1 Hz heartbeats (and one at once when the armed state or the
 mode changes, so a client sees a switch without waiting up to a second), STATUSTEXT, and every
-link's due telemetry. Both take the simulated time; neither blocks. With signing on, the links
+link's due telemetry; a persona rebooting on purpose sends and hears nothing. Both take the
+simulated time; neither blocks. With signing on, the links
 refuse every unsigned or wrongly signed packet before it is routed (:mod:`simbridge.mavlink.link`).
 """
 
@@ -66,6 +67,8 @@ class MavlinkServer:
         for i, link in enumerate(self.links):
             for msg in link.poll():
                 n += 1
+                if self.persona.silent(t_s):
+                    continue  # rebooting: nobody hears it
                 if len(self.links) > 1:
                     self._forward(i, msg)
                 try:
@@ -127,6 +130,10 @@ class MavlinkServer:
     def emit(self, t_s: float) -> None:
         """Heartbeats, STATUSTEXT and due telemetry at simulated time ``t_s``."""
         persona = self.persona
+        persona.step_faults(t_s)
+        if persona.silent(t_s):
+            persona.pop_broadcasts(t_s)  # what it would have said is lost with the reboot
+            return
         state = persona.heartbeat_fields()
         if t_s >= self._next_heartbeat_s or state != self._last_state:
             self._broadcast(persona.heartbeat(), AUTOPILOT_COMPID)

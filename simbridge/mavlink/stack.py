@@ -89,6 +89,15 @@ class FlightStack(Protocol):
     def arm_result(self, r: CommandResult) -> int:
         """The stack's own MAV_RESULT for the autopilot's arming or disarming outcome."""
 
+    def pilot_modes(self) -> tuple[str, ...]:
+        """The modes a pilot's switch can pick (``--autopilot-fault mode:START:NAME``)."""
+
+    def pilot_switch(self, p: PersonaContext, t_s: float, name: str) -> int:
+        """A pilot flips the mode switch to ``name`` (one of :meth:`pilot_modes`): the result."""
+
+    def asks_to_land(self, c: CommandArgs) -> bool:
+        """Whether a DO_SET_MODE asks for the stack's land mode."""
+
     def accepts_targets(self, ap: Autopilot) -> bool:
         """Whether position targets are flown now (else ignored)."""
 

@@ -102,7 +102,19 @@ def test_a_position_jump_is_refused_and_a_plausible_one_is_not() -> None:
     assert env.admit(0.005, tel(north=0.05)) is None  # 2 m/s x 5 ms + 0.1 m
     reason = env.admit(0.010, tel(north=3.0))
     assert reason is not None and "jumped" in reason
-    assert env.admit(0.010, tel(v=(30.0, 0.0, 0.0))) == "speed 30 m/s above 2 m/s"
+    assert env.admit(5.0, tel(north=3.0)) == reason, "a jump latches: the estimate moved"
+    fresh = SafetyEnvelope(SafetyParams(max_speed_m_s=2.0))
+    assert fresh.admit(0.010, tel(v=(30.0, 0.0, 0.0))) == "speed 30 m/s above 2 m/s"
+
+
+def test_a_position_jump_lands_at_once() -> None:
+    pilot = Pilot(preset("paper"), W, H)
+    assert not pilot.step(0.0, tel(down=-1.1)).land
+    d = pilot.step(0.02, tel(north=2.0, down=-1.1))
+    assert d.land and d.state is MissionState.SAFE_LANDING
+    assert d.reason is not None and "jumped 2 m" in d.reason and "landing at once" in d.reason
+    assert pilot.safety_fault == d.reason
+    assert pilot.step(0.04, tel(down=-1.1)).land  # back where it was: still not trusted
 
 
 def test_setpoints_never_leave_the_fence() -> None:

@@ -170,3 +170,15 @@ def test_camera_trouble_exits_5_before_arming() -> None:
     out = fly(link, camera_error=True)
     assert out.code is ExitCode.CAMERA and "no camera here" in out.message
     assert "arm" not in link.names()
+
+
+def test_land_refused_for_good_is_left_holding_under_the_autopilot_and_exits_6() -> None:
+    link = link_with(Faults(refuse_land_times=1000))
+    out = fly(link)
+    assert out.code is ExitCode.COMMAND_REFUSED, out.summary_line()
+    lands = [t for t, n in link.calls if n == "land"]
+    assert len(lands) == 6 and lands[-1] - lands[0] >= RuntimeParams().land_refused_give_up_s
+    assert link.names()[-1:] == ["close"] and "hold" in link.names() and link.mode == "HOLD"
+    assert "landing was refused for 10 s" in out.message
+    assert "left holding in HOLD; handed to the autopilot" in out.message
+    assert max(t for t, _ in link.setpoints) <= lands[-1] + 0.05  # held with setpoints, then let go
