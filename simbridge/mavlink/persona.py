@@ -11,7 +11,9 @@ link the request came in on) and broadcasts are queued for
 Rules kept from the real stacks (docs/mavlink.md): every COMMAND_LONG / COMMAND_INT addressed
 to us is acknowledged to its sender, unknown ones with UNSUPPORTED; messages for another system
 or component are ignored; packets from our own system id (MAVSDK as a companion uses sysid 1)
-are served like any other.
+are served like any other. Faults on purpose (:attr:`Persona.faults`, from ``simbridge serve
+--autopilot-fault``) refuse or drop commands, withhold telemetry and silence the vehicle
+(:mod:`simbridge.mavlink.fault_injection`).
 """
 
 from __future__ import annotations
