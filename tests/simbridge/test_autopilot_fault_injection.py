@@ -33,6 +33,16 @@ def _faulty(persona: str, *faults: str, refuse: frozenset[str] = frozenset(),
     return sim
 
 
+def _streaming(persona: str, fault: str) -> Sim:
+    """A vehicle with ``fault`` flying offboard at sim.t = 4 s, every stream asked at 20 Hz
+    (ArduPilot streams nothing unasked); nothing sent yet since."""
+    sim = _faulty(persona, fault)
+    sim.send(mav.MAVLink_request_data_stream_message(1, 1, mav.MAV_DATA_STREAM_ALL, 20, 1))
+    _offboard(sim)
+    sim.link.sent = []
+    return sim
+
+
 def _offboard(sim: Sim) -> None:
     """Arm (at sim.t = 0), take off and fly offboard / guided over the take-off point until
     sim.t = 4 s."""
@@ -130,10 +140,7 @@ def test_a_pilot_switches_the_mode(persona: str, name: str, shown: int) -> None:
 
 @pytest.mark.parametrize("persona", ["px4", "ardupilot"])
 def test_estimate_lost_stops_local_position_and_the_failsafe_lands(persona: str) -> None:
-    sim = _faulty(persona, "estimate-lost:4.2:1.5")
-    sim.send(mav.MAVLink_request_data_stream_message(1, 1, mav.MAV_DATA_STREAM_ALL, 20, 1))
-    _offboard(sim)
-    sim.link.sent = []
+    sim = _streaming(persona, "estimate-lost:4.2:1.5")
     sim.run(0.5)  # to t = 4.5 s: lost since 4.2 s
     assert sim.ap.mode is FlightMode.LAND
     assert sim.ap.failsafe_reason == "local position estimate lost"
@@ -161,10 +168,7 @@ def test_estimate_jump_offsets_the_estimate_north_for_good(persona: str) -> None
 
 @pytest.mark.parametrize("persona", ["px4", "ardupilot"])
 def test_low_battery_reads_critical_says_so_and_lands(persona: str) -> None:
-    sim = _faulty(persona, "low-battery:4.2")
-    sim.send(mav.MAVLink_request_data_stream_message(1, 1, mav.MAV_DATA_STREAM_ALL, 5, 1))
-    _offboard(sim)
-    sim.link.sent = []
+    sim = _streaming(persona, "low-battery:4.2")
     sim.run(1.0)
     assert sim.ap.mode is FlightMode.LAND and LOW_BATTERY_TEXT in sim.texts()
     status = sim.link.take("SYS_STATUS")[-1]
