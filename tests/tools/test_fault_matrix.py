@@ -79,7 +79,7 @@ def test_the_table_has_a_row_per_flight_in_text_and_markdown() -> None:
     rows = [judge("none/baseline", "px4", TRACK, truth(ALONG_LINE, (1.15, 0.0)), {}, 0, True),
             judge("link/x", "ardupilot", TRACK, truth(ALONG_LINE, (0.0, 0.9)), {}, 9, None)]
     text, md = format_table(rows), format_table(rows, markdown=True)
-    assert len(text.splitlines()) == 3 and "bit for bit" in text and "no log" in text
+    assert len(text.splitlines()) == 3 and "bit for bit" in text and "nothing to replay" in text
     assert md.splitlines()[1] == "|---|---|---|---|---|---|---|"
 
 

@@ -16,6 +16,7 @@ from typing import Any
 PYTHON = sys.executable
 READY_TIMEOUT_S = 20.0  # serve's video server accepts connections within this
 REPLAY_TIMEOUT_S = 120.0
+EMPTY_FLIGHT = "holds no recorded calls"  # companion replay's refusal of a flight never flown
 
 
 class FlightError(RuntimeError):
@@ -42,7 +43,7 @@ class FlightResult:
     truth: dict[str, Any]
     summary: dict[str, Any]
     exit_code: int | None  # None: killed after companion_timeout_s
-    log_replays: bool | None  # None: no flight log
+    log_replays: bool | None  # None: no flight log, or nothing in it to replay
 
 
 def free_port(kind: int) -> int:
@@ -119,8 +120,12 @@ def _stop(proc: subprocess.Popen[bytes], grace_s: float = 10.0) -> None:
         raise FlightError("simbridge serve did not stop on SIGTERM") from None
 
 
-def _replays(log_dir: Path, folder: Path) -> bool:
-    with (folder / "replay.log").open("wb") as out:
-        done = subprocess.run([PYTHON, "-m", "companion", "replay", str(log_dir)], stdout=out,
-                              stderr=subprocess.STDOUT, timeout=REPLAY_TIMEOUT_S, check=False)
+def _replays(log_dir: Path, folder: Path) -> bool | None:
+    """True if the log replays bit for bit, False if not; None if it holds no call to replay
+    (the vehicle never flew: ``companion replay`` refuses an empty flight)."""
+    done = subprocess.run([PYTHON, "-m", "companion", "replay", str(log_dir)],
+                          capture_output=True, text=True, timeout=REPLAY_TIMEOUT_S, check=False)
+    (folder / "replay.log").write_text(done.stdout + done.stderr)
+    if done.returncode == 2 and EMPTY_FLIGHT in done.stderr:
+        return None
     return done.returncode == 0

@@ -64,7 +64,7 @@ def format_table(rows: list[Row], markdown: bool = False) -> str:
              str(r.exit_code),
              "-" if r.max_line_distance_m is None else f"{r.max_line_distance_m:.2f} m",
              "CROSSED" if r.fence_crossed else "inside",
-             {True: "bit for bit", False: "DIVERGED", None: "no log"}[r.log_replays])
+             {True: "bit for bit", False: "DIVERGED", None: "nothing to replay"}[r.log_replays])
             for r in rows]
     if markdown:
         lines = ["| " + " | ".join(head) + " |", "|" + "---|" * len(head)]
