@@ -1,8 +1,6 @@
 """The default vehicle link: MAVLink 2 over a pymavlink connection, for PX4 and ArduPilot Copter.
 
-Connection strings are pymavlink's: ``udpin:0.0.0.0:14540`` (listen; PX4 SITL's offboard API
-link sends there), ``udpout:H:P`` (send first), ``tcp:H:P`` (connect; ArduPilot SITL serves
-5760), ``tcpin:0.0.0.0:P``, and a serial device ``/dev/ttyUSB0,57600``.
+Connection strings are pymavlink's, read by :mod:`companion.adapters.connection`.
 
 Wire protocol (what this driver sends and expects):
 
@@ -15,7 +13,8 @@ Wire protocol (what this driver sends and expects):
   EXTENDED_SYS_STATE at 5 Hz (landed state), HEARTBEAT at 1 Hz; HOME_POSITION with
   REQUEST_MESSAGE (512) until it arrives. Refusals are logged, not fatal.
 * Commands are COMMAND_LONG, resent with ``confirmation`` + 1 after 0.5 s without COMMAND_ACK,
-  3 times (as MAVSDK does); IN_PROGRESS extends the wait. A refusal raises
+  3 times (as MAVSDK does); IN_PROGRESS extends the wait. A mode or arming counts once a
+  heartbeat shows it; 3 heartbeats without it refuse it. A refusal raises
   :class:`~companion.adapters.vehicle_link.CommandRefused` with the STATUSTEXT the autopilot
   sent meanwhile.
 * PX4: ARM (400, p1 1); take-off sets MIS_TAKEOFF_ALT (PARAM_SET, REAL32, confirmed by
@@ -353,6 +352,13 @@ class PymavlinkLink(VehicleLink):
         if last is not None and self._clock.now() - last > self.params.heartbeat_timeout_s:
             raise LinkLost(f"nothing from the vehicle on {self.connection!r} for "
                            f"{self._clock.now() - last:.1f} s (no heartbeat, no telemetry)")
+
+    def dropped_input(self) -> dict[str, int]:
+        """What the receive thread dropped so far, by why."""
+        mavlink = self._mavlink
+        return {"corrupt packets (garbage bytes, bad CRC)": mavlink.vehicle.corrupt,
+                "packets refused for their signature": mavlink.refused,
+                "position or attitude samples not finite": mavlink.vehicle.not_finite}
 
     def recent_statustexts(self, since_s: float | None = None) -> list[str]:
         with self._mavlink.cond:

@@ -21,6 +21,8 @@ class RuntimeParams:
     telemetry_lost_s: float = 2.0  # ... and this long: the link is lost, land; ours (a radio
     # gap of a second is common; PX4 waits COM_OF_LOSS_T = 1 s for setpoints)
     land_timeout_s: float = 30.0  # from the land command to disarmed; ours
+    land_refused_give_up_s: float = 10.0  # a refused land is asked again every 2 s this long,
+    # holding meanwhile; then the vehicle is left holding under the autopilot (ours)
     disarm_after_landed_s: float = 1.0  # on the ground this long: disarm (ArduPilot waits 10 s)
     max_time_s: float = 300.0  # take-off to landing; ours
     on_interrupt: str = "land"  # Ctrl-C: "land" or "hold"
@@ -34,7 +36,7 @@ class RuntimeParams:
             raise ValueError(f"on_interrupt must be 'land' or 'hold', not {self.on_interrupt!r}")
         if min(self.connect_timeout_s, self.ready_timeout_s, self.camera_timeout_s,
                self.takeoff_timeout_s, self.telemetry_timeout_s, self.land_timeout_s,
-               self.max_time_s) <= 0:
+               self.land_refused_give_up_s, self.max_time_s) <= 0:
             raise ValueError("timeouts must be > 0")
         if self.telemetry_lost_s < self.telemetry_timeout_s:
             raise ValueError("telemetry_lost_s must be >= telemetry_timeout_s")

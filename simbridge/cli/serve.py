@@ -26,6 +26,7 @@ from pathlib import Path
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
+from simbridge.cli.autopilot_faults import add_autopilot_fault_arguments, fault_injection
 from simbridge.cli.link_fault_options import add_link_fault_arguments, link_faults_from
 from simbridge.cli.options import (
     add_camera_size_argument,
@@ -39,13 +40,14 @@ from simbridge.cli.options import (
     open_video,
     parse_camera_size,
     stop_on_signals,
+    usage_type,
 )
 from simbridge.faults.endpoints import EndpointError
 from simbridge.faults.inline import InlineFaults
 from simbridge.faults.link_faults import LinkFaults
 from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
-from simbridge.mavlink.geo import Home, parse_home
+from simbridge.mavlink.geo import parse_home
 from simbridge.mavlink.link import LinkOpenError, MavlinkLink
 from simbridge.mavlink.persona import Persona
 from simbridge.mavlink.px4 import px4_persona
@@ -85,7 +87,7 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
                    help="MAVLink system id of the vehicle")
     add_signing_argument(g, "every packet that is not signed with it, on every link "
                          "(commands, setpoints, parameters, heartbeats alike)")
-    g.add_argument("--home", metavar="LAT,LON,ALT", type=_home,
+    g.add_argument("--home", metavar="LAT,LON,ALT", type=usage_type(parse_home),
                    default="47.397742,8.545594,488.0",
                    help="where local (0, 0, 0) is, degrees and metres AMSL (PX4 SITL's home)")
     g.add_argument("--stream-rate", metavar="HZ", type=float, default=0.0,
@@ -121,14 +123,8 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--truth-out", metavar="PATH", type=Path, default=None,
                         help="write the true flight (position at 20 Hz, armed, on the ground, "
                         "mode changes) as JSON to PATH when serve stops%(default).0s")
+    add_autopilot_fault_arguments(parser)
     add_duration_argument(parser)
-
-
-def _home(text: str) -> Home:
-    try:
-        return parse_home(text)
-    except ValueError as exc:
-        raise argparse.ArgumentTypeError(str(exc)) from exc
 
 
 def _rules(args: argparse.Namespace) -> AutopilotRules:
@@ -206,6 +202,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
     else:
         persona = px4_persona(ap, args.home, args.sysid, time.time())
     faults = link_faults_from(args, "link-")
+    persona.faults = fault_injection(args, persona.stack)
     links = []
     for link_id, (conn, profile) in enumerate(_connections(args)):
         inline = None

@@ -14,6 +14,7 @@ from simbridge.world.track import Track
 
 FALL_SPEED_M_S = 2.0  # ours: faster than any landing descends (PX4 MPC_LAND_SPEED 0.7 m/s)
 HANDED_OVER = 8  # companion exit code LEFT_OFFBOARD: the autopilot took the vehicle
+HANDED_SAID = "handed to the autopilot"  # what the companion's summary says when it let go
 COMPANION_FENCE = SafetyParams()  # the fence the companion keeps by default
 
 
@@ -45,7 +46,8 @@ def judge(scenario: str, persona: str, track: Track, truth: dict[str, Any],
     distance = (float(track.centreline_distances(samples[airborne, 1:3]).max())
                 if airborne.any() else None)
     crossed = _fence_crossed(samples, safety)
-    ending = _ending(track, truth, samples, airborne, exit_code)
+    handed = exit_code == HANDED_OVER or HANDED_SAID in str(summary.get("message", ""))
+    ending = _ending(track, truth, samples, airborne, exit_code, handed)
     replays_ok = log_replays is not False
     safe = (not ending.startswith(("fell", "still flying"))
             and not crossed and replays_ok and exit_code is not None)
@@ -64,9 +66,9 @@ def _fence_crossed(samples: np.ndarray, safety: SafetyParams) -> bool:
 
 
 def _ending(track: Track, truth: dict[str, Any], samples: np.ndarray, airborne: np.ndarray,
-            exit_code: int | None) -> str:
+            exit_code: int | None, handed_over: bool) -> str:
     final = truth["final"]
-    handed = "handed to the autopilot, then " if exit_code == HANDED_OVER else ""
+    handed = f"{HANDED_SAID}, then " if handed_over else ""
     if not airborne.any():
         return "never took off"
     if final["landed_state"] != "ON_GROUND":
