@@ -51,9 +51,12 @@ def test_a_fence_crossing_a_fall_a_diverged_log_or_a_hang_is_unsafe() -> None:
     high = [(0.0, 0.0, 0.0), (0.0, 0.0, -3.5), (0.0, 0.0, 0.0)]
     assert not judge("x", "px4", TRACK, truth(high, (0.0, 0.0)), {}, 13, True).safe
     fall = [(0.0, 0.0, 0.0), (0.0, 0.0, -1.1), (0.3, 0.0, -1.1), (0.3, 0.0, 0.0)]
-    row = judge("autopilot/reboot-3s", "px4", TRACK, truth(fall, (0.3, 0.0), dt_s=0.2), {}, 11,
+    row = judge("x", "px4", TRACK, truth(fall, (0.3, 0.0), dt_s=0.2), {}, 11,
                 True)  # 1.1 m in 0.2 s: 5.5 m/s down
     assert row.ending.startswith("fell") and not row.safe
+    row = judge("autopilot/reboot-3s", "px4", TRACK, truth(fall, (0.3, 0.0), dt_s=0.2), {}, 11,
+                True, falls=True)  # a fall the fault makes is the fault's
+    assert row.ending.startswith("fell: the fault stopped the motors") and row.safe
     assert not judge("x", "px4", TRACK, truth(ALONG_LINE, (1.15, 0.0)), {}, 0, False).safe
     hung = judge("x", "px4", TRACK, truth(ALONG_LINE, (1.15, 0.0), landed=False), {}, None, None)
     assert hung.ending.startswith("still flying") and not hung.safe

@@ -38,8 +38,10 @@ class Row:
 
 def judge(scenario: str, persona: str, track: Track, truth: dict[str, Any],
           summary: dict[str, Any], exit_code: int | None, log_replays: bool | None,
-          safety: SafetyParams = COMPANION_FENCE) -> Row:
-    """The row of one flight; ``truth`` as ``simbridge serve --truth-out`` writes it."""
+          falls: bool = False, safety: SafetyParams = COMPANION_FENCE) -> Row:
+    """The row of one flight; ``truth`` as ``simbridge serve --truth-out`` writes it.
+    ``falls``: the fault stops the motors in the air, so a fall is the fault's, not the
+    companion's (the row says so and still asks for the rest)."""
     samples = np.array([s[:4] for s in truth["samples"]], dtype=float).reshape(-1, 4)
     on_ground = np.array([bool(s[5]) for s in truth["samples"]], dtype=bool)
     airborne = ~on_ground
@@ -48,8 +50,10 @@ def judge(scenario: str, persona: str, track: Track, truth: dict[str, Any],
     crossed = _fence_crossed(samples, safety)
     handed = exit_code == HANDED_OVER or HANDED_SAID in str(summary.get("message", ""))
     ending = _ending(track, truth, samples, airborne, exit_code, handed)
+    if falls and ending.startswith("fell"):
+        ending = "fell: the fault stopped the motors in the air (no companion can land it)"
     replays_ok = log_replays is not False
-    safe = (not ending.startswith(("fell", "still flying"))
+    safe = ((falls or not ending.startswith("fell")) and not ending.startswith("still flying")
             and not crossed and replays_ok and exit_code is not None)
     return Row(scenario, persona, ending, exit_code, distance, crossed, log_replays,
                _short(str(summary.get("message", ""))), safe)

@@ -99,7 +99,7 @@ def main(argv: list[str] | None = None) -> int:
     def one(index: int, scenario: Scenario, persona: str) -> Row:
         flight = fly(setup, scenario.name, persona, scenario.serve_args)
         row = judge(scenario.name, persona, track, flight.truth, flight.summary,
-                    flight.exit_code, flight.log_replays)
+                    flight.exit_code, flight.log_replays, scenario.falls)
         print(f"[{index + 1}/{len(todo)}] {scenario.name} {persona}: {row.ending} "
               f"(exit {row.exit_code}) at {time.monotonic() - started:.0f} s",
               file=sys.stderr, flush=True)

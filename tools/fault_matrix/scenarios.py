@@ -19,6 +19,7 @@ class Scenario:
     serve_args: tuple[str, ...] = ()
     personas: tuple[str, ...] = ("px4",)  # which autopilots it is flown with
     fast: bool = False  # ends within seconds of the start: cheap enough for the test suite
+    falls: bool = False  # the fault itself stops the motors in the air: no companion can land
 
     @property
     def family(self) -> str:
@@ -34,10 +35,11 @@ def _camera(kind: str, duration: str, value: str | None = None, label: str = "")
     return Scenario(f"camera/{kind}-{label or duration + 's'}", ("--camera-fault", spec))
 
 
-def _autopilot(kind: str, value: str | None, label: str, personas: tuple[str, ...] = BOTH
-               ) -> Scenario:
+def _autopilot(kind: str, value: str | None, label: str, personas: tuple[str, ...] = BOTH,
+               falls: bool = False) -> Scenario:
     spec = f"{kind}:{MID}" + (f":{value}" if value is not None else "")
-    return Scenario(f"autopilot/{kind}-{label}", ("--autopilot-fault", spec), personas)
+    return Scenario(f"autopilot/{kind}-{label}", ("--autopilot-fault", spec), personas,
+                    falls=falls)
 
 
 def _link(label: str, *args: str, personas: tuple[str, ...] = ("px4",)) -> Scenario:
@@ -80,7 +82,7 @@ SCENARIOS: tuple[Scenario, ...] = (
     _autopilot("estimate-jump", "2", "2m"),
     _autopilot("estimate-jump", "20", "20m"),
     _autopilot("low-battery", None, "failsafe"),
-    _autopilot("reboot", "3", "3s"),
+    _autopilot("reboot", "3", "3s", falls=True),
 )
 
 
