@@ -4,7 +4,8 @@
     --(marker centred)--> LANDING --(landed)--> LANDED
 
 The paper latches its states. Redline adds one way out of each vision state: when the line is
-lost with no marker in view, or frames stop arriving, the vehicle HOLDs where it is; the line or
+lost with no marker in view, or frames stop arriving (or the camera froze: the same frame while
+the vehicle moves, :mod:`companion.core.freeze`), the vehicle HOLDs where it is; the line or
 the marker coming back resumes the mission, and after ``lost_hold_s`` it lands (SAFE_LANDING).
 The hold time counts from the first loss until the mission has run ``recovered_s`` without
 one, so a vehicle that loses and re-finds the line's end over and over still lands.
@@ -19,6 +20,7 @@ from companion.core.params import MissionParams, PlannerParams
 from companion.core.types import MissionState, Telemetry
 
 VISION_STATES = (MissionState.FOLLOWING, MissionState.END_MARKER, MissionState.HOLDING)
+FROZEN_REASON = "camera froze (the same frame again and again while the vehicle moved)"
 
 
 @dataclass(frozen=True)
@@ -44,6 +46,7 @@ class MissionStateMachine:
         self.entered_s = 0.0
         self.reason: str | None = None
         self.fault: str | None = None  # the safety fault that holds or lands the vehicle, if any
+        self.frames_stopped = False  # frames stale or frozen at the latest update in flight
         self._held_from = MissionState.TAKEOFF  # the state HOLDING resumes
         self._lost_since_s: float | None = None  # first loss of the current run of losses
 
@@ -63,11 +66,13 @@ class MissionStateMachine:
         vision: VisionFlags | None,
         last_frame_s: float | None,
         fault: str | None = None,
+        frozen: bool = False,
     ) -> MissionState:
         """Advance with the newest telemetry and, when a new frame came in, its flags.
 
         ``fault`` says why the safety envelope refused this step's telemetry or setpoint: the
         mission holds (from take-off too) and lands after ``lost_hold_s`` unless it clears.
+        ``frozen``: the camera froze; that counts as frames stopped, at once.
         """
         m = self._mission
         s = self.state
@@ -78,14 +83,16 @@ class MissionStateMachine:
         if s is MissionState.LANDED:
             return s
         hovering = m.hover_band_m[0] <= telemetry.height_m <= m.hover_band_m[1]
-        frames_stale = last_frame_s is None or t_s - last_frame_s > m.frame_timeout_s
+        frames_stale = frozen or last_frame_s is None or t_s - last_frame_s > m.frame_timeout_s
+        self.frames_stopped = frames_stale
         if fault is not None:
             self.fault = fault
             if s is not MissionState.HOLDING:
                 self._enter(t_s, MissionState.HOLDING, fault)
         elif frames_stale and (s in VISION_STATES or (s is MissionState.TAKEOFF and hovering)):
             if s is not MissionState.HOLDING:
-                self._enter(t_s, MissionState.HOLDING, "camera frames stopped")
+                self._enter(t_s, MissionState.HOLDING,
+                            FROZEN_REASON if frozen else "camera frames stopped")
         elif vision is not None:
             self._on_vision(t_s, vision, hovering, telemetry)
         lost = self._lost_since_s

@@ -76,6 +76,9 @@ class MissionParams:
     lost_hold_s: float = 3.0  # line lost, no marker: hold this long, then land (ours)
     recovered_s: float = 1.0  # a loss is over once the line is followed this long again (ours)
     frame_timeout_s: float = 1.0  # no new frame for this long: hold, then land (ours)
+    # The same frame while the vehicle moved farther than this: the camera froze (ours: 7 px
+    # of floor at 1 m, under one 5 Hz frame at the mission's 0.25 m/s; estimate noise is mm).
+    frozen_motion_m: float = 0.05
     landed_height_m: float = 0.05  # below this with landed telemetry the mission is over (ours)
 
     def __post_init__(self) -> None:
@@ -84,6 +87,7 @@ class MissionParams:
         _check(self.lost_hold_s >= 0, "lost_hold_s must be >= 0")
         _check(self.recovered_s >= 0, "recovered_s must be >= 0")
         _check(self.frame_timeout_s > 0, "frame_timeout_s must be > 0")
+        _check(self.frozen_motion_m > 0, "frozen_motion_m must be > 0")
         _check(self.landed_height_m > 0, "landed_height_m must be > 0")
 
 

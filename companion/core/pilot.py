@@ -8,6 +8,7 @@ lockstep simulation and replay exact.
 Every step passes the safety envelope (:mod:`companion.core.envelope`): refused telemetry is
 not acted on (the pilot holds on the last admitted sample), and every setpoint is kept inside
 the fence around the take-off point; either fault holds, then lands after ``lost_hold_s``.
+A frozen camera's repeats (:mod:`companion.core.freeze`) are not acted on: frames stopped.
 """
 
 from __future__ import annotations
@@ -18,6 +19,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.core.envelope import SafetyEnvelope
+from companion.core.freeze import FreezeDetector
 from companion.core.ips import ImageProcessor, IpsResult
 from companion.core.mission import VISION_STATES, MissionStateMachine, VisionFlags
 from companion.core.params import PilotParams
@@ -42,6 +44,11 @@ class CorePilot(Protocol):
     @property
     def safety_fault(self) -> str | None:
         """Why the safety envelope holds or lands the vehicle now, if it does."""
+        ...
+
+    @property
+    def frames_stopped(self) -> bool:
+        """Whether camera frames had stopped (or froze) when the mission last decided."""
         ...
 
     def hold_setpoint(self) -> Setpoint | None:
@@ -72,6 +79,7 @@ class Pilot:
         self._marker_ne: tuple[float, float] | None = None  # tracker: the marker on the floor
         self._approach = FloorTargetApproach(params.tracking)
         self.envelope = SafetyEnvelope(params.safety)
+        self.freeze = FreezeDetector(params.mission.frozen_motion_m)
 
     @property
     def state(self) -> MissionState:
@@ -83,12 +91,17 @@ class Pilot:
         Until the take-off is over every frame searches the whole annulus: during the climb the
         ring covers less floor, and a line end behind the start must not lock the search sector.
         """
+        frame = self.ips.check_frame(frame_rgb)
+        tel = self._telemetry
+        frozen = self.freeze.observe(frame, tel.position_ned_m if tel else None)
+        if frozen and self._latest is not None:
+            return self._latest  # what this frame showed already; not acted on again
         if self.state is MissionState.TAKEOFF:
             self.ips.reset()
             if self.tracker:
                 self.tracker.reset()
         searching = self.state in _MARKER_SEARCH_STATES
-        result = self.ips.process(frame_rgb, detect_marker=searching and not self.tracker)
+        result = self.ips.process(frame, detect_marker=searching and not self.tracker)
         if self.tracker and self._telemetry is not None:
             result = self.tracker.refine(result, self._telemetry, searching)
             self._marker_ne = self.tracker.marker_ne(result, self._telemetry)
@@ -138,7 +151,8 @@ class Pilot:
         self, t_s: float, telemetry: Telemetry, vision: VisionFlags | None, fault: str | None
     ) -> MissionState:
         before = self.state
-        state = self.mission.update(t_s, telemetry, vision, self._latest_s, fault)
+        state = self.mission.update(t_s, telemetry, vision, self._latest_s, fault,
+                                    self.freeze.frozen)
         if self._anchor is None or state is not before:
             self._anchor = self.envelope.clamp(self._hold_here(telemetry))
             self._approach.reset()
@@ -147,6 +161,10 @@ class Pilot:
     @property
     def safety_fault(self) -> str | None:
         return self.mission.fault
+
+    @property
+    def frames_stopped(self) -> bool:
+        return self.mission.frames_stopped
 
     def hold_setpoint(self) -> Setpoint | None:
         tel = self._telemetry

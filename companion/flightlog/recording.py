@@ -63,6 +63,10 @@ class RecordingPilot:
     def safety_fault(self) -> str | None:
         return self.pilot.safety_fault
 
+    @property
+    def frames_stopped(self) -> bool:
+        return self.pilot.frames_stopped
+
     def hold_setpoint(self) -> Setpoint | None:
         return self.pilot.hold_setpoint()
 

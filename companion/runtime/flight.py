@@ -47,7 +47,6 @@ class Flight:
         self.phase = _Phase.TAKING_OFF
         self.phase_start_s = self.takeoff_s
         self.last_seq = 0
-        self.last_frame_s: float | None = None
         self.seen_interrupts = 0
         self.landing_for: tuple[ExitCode, str] | None = None  # why the landing was commanded
         self.landed_since: float | None = None
@@ -112,7 +111,7 @@ class Flight:
         frame = self.source.latest()
         new_frame_s = None
         if frame is not None and frame.seq != self.last_seq:
-            self.last_seq, self.last_frame_s = frame.seq, frame.t_s
+            self.last_seq = frame.seq
             try:
                 self.pilot.on_frame(frame.t_s - self.takeoff_s, frame.rgb)
                 self.status.frames += 1
@@ -140,7 +139,7 @@ class Flight:
         if self.phase is _Phase.OFFBOARD and not self.link.in_offboard():
             return self._left_offboard()
         if decision.land:
-            return self._land(now, *self._why_landing(decision, now))
+            return self._land(now, *self._why_landing(decision))
         if now - self.takeoff_s > self.runtime.max_time_s:
             return self._trouble(now, ExitCode.TIMEOUT,
                                  f"mission took longer than {self.runtime.max_time_s:.0f} s")
@@ -194,14 +193,12 @@ class Flight:
         texts = self.link.recent_statustexts(since_s=self.clock.now() - 5.0)
         return f"; autopilot says: {texts[-1]!r}" if texts else ""
 
-    def _why_landing(self, decision: Decision, now: float) -> tuple[ExitCode, str]:
+    def _why_landing(self, decision: Decision) -> tuple[ExitCode, str]:
         if decision.state is not MissionState.SAFE_LANDING:
             return ExitCode.OK, "landed on the marker"
         if self.pilot.safety_fault is not None:
             return ExitCode.SAFETY, f"{decision.reason}; landed off the marker"
-        stale = self.last_frame_s is None or (
-            now - self.last_frame_s > self.params.mission.frame_timeout_s)
-        code = ExitCode.FRAMES_STOPPED if stale else ExitCode.LINE_LOST
+        code = ExitCode.FRAMES_STOPPED if self.pilot.frames_stopped else ExitCode.LINE_LOST
         return code, f"{decision.reason or 'vision lost'}; landed off the marker"
 
     def _trouble(self, now: float, code: ExitCode, message: str) -> Outcome | None:

@@ -47,6 +47,7 @@ from simbridge.mavlink.server import MavlinkServer
 from simbridge.realtime.loop import RealtimeLoop
 from simbridge.realtime.video import MjpegServer, VideoError
 from simbridge.sensors.camera import Camera, CameraParams, RenderError
+from simbridge.sensors.camera_faults import CameraFaultStage, add_camera_fault_argument
 from simbridge.vehicle.controller_params import CONTROLLER_PRESETS, ControllerError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams
 from simbridge.world.track import TrackError
@@ -107,6 +108,7 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     add_video_arguments(g)
     g.add_argument("--no-video", action="store_true",
                    help="no camera, no video server, no camera component")
+    add_camera_fault_argument(parser.add_argument_group("camera faults"))
     add_duration_argument(parser)
 
 
@@ -166,6 +168,8 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
 
 
 def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
+    if args.camera_fault and args.no_video:
+        raise ValueError("--camera-fault needs the camera: drop --no-video")
     track = chosen_track(args)
     ap = Autopilot(_rules(args), args.controller, physics_rate_hz=args.physics_rate,
                    seed=args.seed)
@@ -197,4 +201,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
     log.info("simbridge %s vehicle on track %r; MAVLink on %s%s", persona.name, track.name,
              ", ".join(link.name for link in links),
              f"; camera at {video.stream_url}" if video is not None else "")
-    return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None)
+    faults = CameraFaultStage(args.camera_fault, args.seed) if args.camera_fault else None
+    return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None,
+                        camera_faults=faults,
+                        stream_gate=video.set_connected if video is not None else None)

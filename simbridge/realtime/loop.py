@@ -6,7 +6,8 @@ Each turn of :meth:`RealtimeLoop.run` (one thread, no locks):
 1. read and serve every MAVLink message waiting (at the current simulated time);
 2. step the autopilot in fixed ``dt_s`` steps until simulated time catches up with the wall
    clock (never a variable step); at every step that is a camera capture time, render the frame
-   from the vehicle's true pose at that instant and queue it, delivered ``latency_s`` later;
+   from the vehicle's true pose at that instant and queue it, delivered ``latency_s`` later
+   (through the camera fault stage, :mod:`simbridge.sensors.camera_faults`, when given one);
 3. send due heartbeats, STATUSTEXT and telemetry;
 4. sleep until the next step is due (at most ``max_sleep_s``, so messages are read promptly).
 
@@ -30,6 +31,7 @@ from numpy.typing import NDArray
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.sensors.camera import Camera
+from simbridge.sensors.camera_faults import CameraFaultStage
 from simbridge.sensors.frame_queue import FrameQueue, FrameSink
 
 log = logging.getLogger(__name__)
@@ -60,7 +62,8 @@ class RealtimeStats:
 
 
 class RealtimeLoop:
-    """See the module docstring. ``camera`` and ``frame_sink`` go together (or both None)."""
+    """See the module docstring. ``camera`` and ``frame_sink`` go together (or both None);
+    ``stream_gate`` is told whether the fault stage has the stream connected."""
 
     def __init__(
         self,
@@ -71,11 +74,15 @@ class RealtimeLoop:
         params: RealtimeParams = RealtimeParams(),
         clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
+        camera_faults: CameraFaultStage | None = None,
+        stream_gate: Callable[[bool], None] | None = None,
     ) -> None:
         self.ap = autopilot
         self.server = server
         self.camera = camera
         self.frame_sink = frame_sink
+        self.camera_faults = camera_faults
+        self.stream_gate = stream_gate
         self.params = params
         self._clock = clock
         self._sleep = sleep
@@ -132,8 +139,15 @@ class RealtimeLoop:
     def _capture(self, k: int) -> None:
         if self._frames is None or self.frame_sink is None:
             return
-        for captured, frame in self._frames.step(k, self._render):
-            self.frame_sink(frame, captured * self.dt_s)
+        delivered = [(captured * self.dt_s, frame)
+                     for captured, frame in self._frames.step(k, self._render)]
+        faults = self.camera_faults
+        if faults is not None:
+            delivered = faults.step(k * self.dt_s, self.ap.armed, delivered)
+            if self.stream_gate is not None:
+                self.stream_gate(faults.connected)
+        for t_s, frame in delivered:
+            self.frame_sink(frame, t_s)
             self.stats.frames += 1
 
     def _render(self, _: float) -> NDArray[np.uint8]:

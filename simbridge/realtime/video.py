@@ -8,6 +8,9 @@ Endpoints (all GET):
 * ``/frame.jpg``: the latest frame as one JPEG (503 until the first frame exists).
 * ``/``: a tiny HTML page showing the stream, for a person with a browser.
 
+:meth:`MjpegServer.set_connected` (False) plays a camera that went away: the stream closes every
+client and answers new requests 503 until it is set True again (``--camera-fault disconnect``).
+
 The server runs in its own daemon threads (one per client); :meth:`MjpegServer.publish_rgb` is
 called from the simulation loop and only encodes the frame and wakes the clients. It binds to
 127.0.0.1 unless told otherwise; port 0 picks a free port (see :attr:`MjpegServer.port`).
@@ -59,6 +62,7 @@ class _FrameBox:
         self._cond = threading.Condition()
         self._frame: JpegFrame | None = None
         self._closed = False
+        self._connected = True
 
     def put(self, frame: JpegFrame) -> None:
         with self._cond:
@@ -73,10 +77,11 @@ class _FrameBox:
         """The latest frame if newer than ``seq`` (waiting up to ``timeout_s``), else None."""
         with self._cond:
             self._cond.wait_for(
-                lambda: self._closed or (self._frame is not None and self._frame.seq > seq),
+                lambda: self._closed or not self._connected
+                or (self._frame is not None and self._frame.seq > seq),
                 timeout=timeout_s,
             )
-            if self._closed or self._frame is None or self._frame.seq <= seq:
+            if not self.serving or self._frame is None or self._frame.seq <= seq:
                 return None
             return self._frame
 
@@ -85,10 +90,18 @@ class _FrameBox:
             self._closed = True
             self._cond.notify_all()
 
-    @property
-    def closed(self) -> bool:
+    def set_connected(self, connected: bool) -> bool:
+        """Connect or disconnect the stream; True if that changed it."""
         with self._cond:
-            return self._closed
+            changed, self._connected = self._connected != connected, connected
+            self._cond.notify_all()
+            return changed
+
+    @property
+    def serving(self) -> bool:
+        """Neither closed nor disconnected (the condition's lock may be held: it is an RLock)."""
+        with self._cond:
+            return not self._closed and self._connected
 
 
 class _Server(ThreadingHTTPServer):
@@ -103,7 +116,9 @@ class _Handler(BaseHTTPRequestHandler):
 
     def do_GET(self) -> None:
         path = self.path.split("?", 1)[0]
-        if path == STREAM_PATH:
+        if path in (STREAM_PATH, FRAME_PATH) and not self.server.box.serving:
+            self._reply(HTTPStatus.SERVICE_UNAVAILABLE, "text/plain", b"camera disconnected\n")
+        elif path == STREAM_PATH:
             self._stream()
         elif path == FRAME_PATH:
             self._frame()
@@ -139,7 +154,7 @@ class _Handler(BaseHTTPRequestHandler):
         latest = box.latest()
         seq = latest.seq - 1 if latest is not None else 0
         try:
-            while not box.closed:
+            while box.serving:
                 frame = box.wait_newer(seq, _CLIENT_WAIT_S)
                 if frame is None:
                     continue
@@ -221,6 +236,12 @@ class MjpegServer:
         """Hand an already encoded JPEG to every client."""
         self._seq += 1
         self._server.box.put(JpegFrame(self._seq, t_s, jpeg))
+
+    def set_connected(self, connected: bool) -> None:
+        """False: close every stream client and refuse new ones (503); True: serve again."""
+        if self._server.box.set_connected(connected):
+            log.warning("camera stream %s", "back" if connected else
+                        "disconnected: clients dropped, new ones refused")
 
     def close(self) -> None:
         """Stop serving and drop every client; idempotent."""

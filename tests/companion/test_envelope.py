@@ -24,10 +24,12 @@ def tel(north: float = 0.0, east: float = 0.0, down: float = -1.1,
     return Telemetry((north, east, down), v, 0.0, False)
 
 
-def line_ahead() -> NDArray[np.uint8]:
-    """A red line from the image centre to its top edge: the path goes on northwards."""
+def line_ahead(noise: int = 0) -> NDArray[np.uint8]:
+    """A red line from the image centre to its top edge: the path goes on northwards; the
+    ``noise`` in one corner pixel keeps it from being a frozen camera's repeat."""
     frame = np.full((H, W, 3), 128, np.uint8)
     frame[: H // 2 + 5, W // 2 - 5 : W // 2 + 5] = (255, 0, 0)
+    frame[-1, -1, 2] = noise % 256
     return frame
 
 
@@ -41,7 +43,7 @@ def fly(params: PilotParams, seconds: float,
     for k in range(round(seconds / PERIOD_S)):
         t = k * PERIOD_S
         if k % 40 == 0:
-            pilot.on_frame(t, line_ahead())
+            pilot.on_frame(t, line_ahead(k // 40))
         d = pilot.step(t, telemetry_at(t, position))
         decisions.append(d)
         sp = d.setpoint

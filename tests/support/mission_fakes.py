@@ -204,6 +204,7 @@ class ScriptedPilot:
         self.state = MissionState.TAKEOFF
         self.follow_s, self.end, self.reason = follow_s, end, reason
         self.safety_fault = safety_fault
+        self.frames_stopped = False
         self.hold = Setpoint(0.0, 0.0, -1.1, 0.0)
         self._since = 0.0
         self._frames = 0
