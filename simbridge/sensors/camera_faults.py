@@ -123,12 +123,15 @@ def add_camera_fault_argument(group: argparse._ArgumentGroup) -> None:
 
 @dataclass
 class CameraFaultStats:
-    """What the stage did, for the log line at exit."""
+    """What the stage did so far, logged each time the active faults change."""
 
     frozen: int = 0
     blanked: int = 0
     dropped: int = 0
     delayed: int = 0
+
+    def line(self) -> str:
+        return ", ".join(f"{v} {k}" for k, v in vars(self).items())
 
 
 class CameraFaultStage:
@@ -156,8 +159,9 @@ class CameraFaultStage:
         since = None if self._armed_at_s is None else now_s - self._armed_at_s
         active = {f.kind: f for f in self.faults if f.active(since)}
         if active.keys() != self._active:
-            log.info("camera faults now: %s",
-                     ", ".join(k.value for k in active) or "none (the camera is healthy)")
+            log.info("camera faults now: %s (frames so far: %s)",
+                     ", ".join(k.value for k in active) or "none (the camera is healthy)",
+                     self.stats.line())
             self._active = frozenset(active)
         self.connected = CameraFaultKind.DISCONNECT not in active
         delay_s = sum(f.value or 0.0 for f in self.faults
