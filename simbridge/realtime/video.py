@@ -93,9 +93,11 @@ class _FrameBox:
     def set_connected(self, connected: bool) -> bool:
         """Connect or disconnect the stream; True if that changed it."""
         with self._cond:
-            changed, self._connected = self._connected != connected, connected
+            if self._connected == connected:
+                return False
+            self._connected = connected
             self._cond.notify_all()
-            return changed
+            return True
 
     @property
     def serving(self) -> bool:
