@@ -34,8 +34,8 @@ from companion.adapters.connection import (
     openable_connection,
 )
 from companion.adapters.mavlink_names import mode_name
+from companion.adapters.pymavlink_params import PymavlinkParams
 from companion.adapters.vehicle_link import (
-    HEARTBEAT_TIMEOUT_S,
     AutopilotKind,
     LinkError,
     LinkLost,
@@ -54,29 +54,6 @@ _STATUSTEXT_CHUNK = 50  # characters in one STATUSTEXT
 _REFUSED_LOG_PERIOD_S = 5.0  # ours: one warning per 5 s about packets ignored for signing
 _NOT_VEHICLES = {MAV.MAV_TYPE_GCS, MAV.MAV_TYPE_ONBOARD_CONTROLLER, MAV.MAV_TYPE_CAMERA,
                  MAV.MAV_TYPE_GIMBAL, MAV.MAV_TYPE_ADSB}
-
-
-@dataclass(frozen=True)
-class PymavlinkParams:
-    """Timing of the link; defaults follow MAVSDK's so autopilots see familiar behaviour."""
-
-    ack_timeout_s: float = 0.5  # MAVSDK: resend a command after 0.5 s without ACK
-    command_retries: int = 3  # MAVSDK: 3 resends
-    in_progress_timeout_s: float = 5.0  # an IN_PROGRESS ACK extends the wait to this
-    heartbeat_period_s: float = 1.0  # MAVLink heartbeat protocol: 1 Hz
-    heartbeat_timeout_s: float = HEARTBEAT_TIMEOUT_S
-    position_rate_hz: float = 50.0  # ours: 10 position samples per 5 Hz frame
-    attitude_rate_hz: float = 50.0  # ours
-    extended_state_rate_hz: float = 5.0  # PX4's default for EXTENDED_SYS_STATE
-    mode_confirm_s: float = 3.0  # MAVSDK gives the heartbeat 3 s to show a new mode
-    source_system: int = 1  # replaced by the vehicle's own sysid once it is heard
-    ardupilot_home_wait_s: float = 3.0  # ours: ArduPilot often has no home before arming
-
-    def __post_init__(self) -> None:
-        if self.ack_timeout_s <= 0 or self.command_retries < 0:
-            raise ValueError("ack_timeout_s must be > 0 and command_retries >= 0")
-        if min(self.position_rate_hz, self.attitude_rate_hz, self.extended_state_rate_hz) <= 0:
-            raise ValueError("stream rates must be > 0")
 
 
 @dataclass(frozen=True)
@@ -147,9 +124,7 @@ class PymavlinkConnection:
     def __init__(self, connection: str, params: PymavlinkParams, clock: Clock,
                  packet_sink: Callable[[bytes], None] | None = None,
                  signing_key: bytes | None = None) -> None:
-        self.connection = connection
-        self.params = params
-        self._clock = clock
+        self.connection, self.params, self._clock = connection, params, clock
         self._packet_sink = packet_sink  # sees every packet sent and received (the .tlog)
         self._signing_key = signing_key
         self.refused = 0  # packets ignored for a missing or wrong signature (rx thread)
@@ -160,11 +135,9 @@ class PymavlinkConnection:
         self._stop = threading.Event()
         self._thread: threading.Thread | None = None
         self.kind: AutopilotKind | None = None  # set by the vehicle's first HEARTBEAT
-        self.sysid = 0
-        self.compid = 0
-        self.base_mode = 0
-        self.custom_mode = 0
-        self.system_status = 0
+        self.heartbeats = 0  # the vehicle's heartbeats so far
+        self.sysid, self.compid = 0, 0
+        self.base_mode, self.custom_mode, self.system_status = 0, 0, 0
         self.heard_s: float | None = None  # the autopilot's last message, of any kind
         self.lost_reason: str | None = None
         self.vehicle = VehicleState()
@@ -177,7 +150,10 @@ class PymavlinkConnection:
 
     @property
     def mav(self) -> Any:
-        """The MAVLink 2 encoder of the open connection (``mav.heartbeat_encode`` ...)."""
+        """The MAVLink 2 encoder of the open connection (``mav.heartbeat_encode`` ...);
+        :class:`LinkLost` once closed."""
+        if self._conn is None:
+            raise LinkLost(f"MAVLink connection {self.connection!r} is closed")
         return self._conn.mav
 
     @property
@@ -287,6 +263,7 @@ class PymavlinkConnection:
                 try:
                     msgs = self._conn.mav.parse_buffer(data) or []
                 except Exception as exc:  # a parser error must not kill the link
+                    self.vehicle.corrupt += 1
                     log.warning("unparseable MAVLink bytes dropped: %s", exc)
                     continue
                 for msg in msgs:
@@ -298,12 +275,13 @@ class PymavlinkConnection:
         kind = msg.get_type()
         if kind == "BAD_DATA":
             what = refusal(msg)
-            if what is not None:
-                self.refused += 1
-                if self._clock.now() - self._refused_logged_s >= _REFUSED_LOG_PERIOD_S:
-                    self._refused_logged_s = self._clock.now()
-                    log.warning("ignored %s (signing is on; %d ignored so far)", what,
-                                self.refused)
+            if what is None:
+                self.vehicle.corrupt += 1
+                return
+            self.refused += 1
+            if self._clock.now() - self._refused_logged_s >= _REFUSED_LOG_PERIOD_S:
+                self._refused_logged_s = self._clock.now()
+                log.warning("ignored %s (signing is on; %d ignored so far)", what, self.refused)
             return
         src_sys, src_comp, now = msg.get_srcSystem(), msg.get_srcComponent(), self._clock.now()
         with self.cond:
@@ -375,18 +353,17 @@ class PymavlinkConnection:
             return
         self.base_mode, self.custom_mode = int(msg.base_mode), int(msg.custom_mode)
         self.system_status = int(msg.system_status)
+        self.heartbeats += 1
         self.cond.notify_all()
 
     def send(self, msg: Any) -> None:
         """Send one encoded message (:class:`LinkLost` once closed); a socket error is dropped."""
-        conn = self._conn
-        if conn is None:
-            raise LinkLost(f"MAVLink connection {self.connection!r} is closed")
+        mav = self.mav
         with self._send_lock:
             if self._signing_key is not None:
-                advance_timestamp(conn.mav)
+                advance_timestamp(mav)
             try:
-                conn.mav.send(msg)
+                mav.send(msg)
             except OSError as exc:
                 log.debug("send failed: %s", exc)
             else:

@@ -1,8 +1,6 @@
 """The default vehicle link: MAVLink 2 over a pymavlink connection, for PX4 and ArduPilot Copter.
 
-Connection strings are pymavlink's: ``udpin:0.0.0.0:14540`` (listen; PX4 SITL's offboard API
-link sends there), ``udpout:H:P`` (send first), ``tcp:H:P`` (connect; ArduPilot SITL serves
-5760), ``tcpin:0.0.0.0:P``, and a serial device ``/dev/ttyUSB0,57600``.
+Connection strings are pymavlink's, read by :mod:`companion.adapters.connection`.
 
 Wire protocol (what this driver sends and expects):
 
@@ -15,7 +13,8 @@ Wire protocol (what this driver sends and expects):
   EXTENDED_SYS_STATE at 5 Hz (landed state), HEARTBEAT at 1 Hz; HOME_POSITION with
   REQUEST_MESSAGE (512) until it arrives. Refusals are logged, not fatal.
 * Commands are COMMAND_LONG, resent with ``confirmation`` + 1 after 0.5 s without COMMAND_ACK,
-  3 times (as MAVSDK does); IN_PROGRESS extends the wait. A refusal raises
+  3 times (as MAVSDK does); IN_PROGRESS extends the wait. A mode or arming counts once a
+  heartbeat shows it; 3 heartbeats without it refuse it. A refusal raises
   :class:`~companion.adapters.vehicle_link.CommandRefused` with the STATUSTEXT the autopilot
   sent meanwhile.
 * PX4: ARM (400, p1 1); take-off sets MIS_TAKEOFF_ALT (PARAM_SET, REAL32, confirmed by
@@ -46,7 +45,8 @@ import time
 from collections.abc import Callable
 
 from companion.adapters.mavlink_names import PX4_AUTO, command_name, result_name
-from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection, PymavlinkParams
+from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection
+from companion.adapters.pymavlink_params import PymavlinkParams
 from companion.adapters.vehicle_link import (
     CAMERA_COMPIDS,
     AutopilotKind,
@@ -174,13 +174,22 @@ class PymavlinkLink(VehicleLink):
         except CommandRefused as exc:
             raise error(f"DO_SET_MODE {what}", exc.result, exc.statustext) from None
 
-        with mavlink.cond:
-            ok = mavlink.cond.wait_for(shown, timeout=self.params.mode_confirm_s)
-            now_mode = self.flight_mode
-        if not ok:
-            raise error(f"DO_SET_MODE {what}", f"accepted, but the heartbeat still shows "
-                        f"{now_mode} after {self.params.mode_confirm_s:.0f} s")
+        if not self._heartbeat_shows(shown):
+            raise error(f"DO_SET_MODE {what}",
+                        f"accepted, but the heartbeat still shows {self.flight_mode}")
         log.info("mode %s", what)
+
+    def _heartbeat_shows(self, shown: Callable[[], bool]) -> bool:
+        """Wait for the vehicle's heartbeat to show what ``shown`` tests; False once
+        ``mode_confirm_heartbeats`` heartbeats have come without it, or after
+        ``mode_confirm_max_s`` (a lossy link may carry none for seconds)."""
+        mavlink, params = self._mavlink, self.params
+        with mavlink.cond:
+            first = mavlink.heartbeats
+            mavlink.cond.wait_for(
+                lambda: shown() or mavlink.heartbeats - first >= params.mode_confirm_heartbeats,
+                timeout=params.mode_confirm_max_s)
+            return shown()
 
     def _request_streams(self) -> None:
         params = self.params
@@ -234,10 +243,7 @@ class PymavlinkLink(VehicleLink):
         if mavlink.kind is AutopilotKind.ARDUPILOT and mavlink.custom_mode != _AP_GUIDED:
             self._set_mode(_AP_GUIDED, what="GUIDED")  # ArduPilot takes off only in GUIDED
         self._command(MAV.MAV_CMD_COMPONENT_ARM_DISARM, 1, done=lambda: mavlink.armed)
-        with mavlink.cond:
-            ok = mavlink.cond.wait_for(lambda: mavlink.armed,
-                                       timeout=self.params.mode_confirm_s)
-        if not ok:
+        if not self._heartbeat_shows(lambda: mavlink.armed):
             raise CommandRefused("COMPONENT_ARM_DISARM", "accepted, but the heartbeat never "
                                  "showed the vehicle armed",
                                  self._text_since(self._clock.now() - 3))
@@ -346,6 +352,13 @@ class PymavlinkLink(VehicleLink):
         if last is not None and self._clock.now() - last > self.params.heartbeat_timeout_s:
             raise LinkLost(f"nothing from the vehicle on {self.connection!r} for "
                            f"{self._clock.now() - last:.1f} s (no heartbeat, no telemetry)")
+
+    def dropped_input(self) -> dict[str, int]:
+        """What the receive thread dropped so far, by why."""
+        mavlink = self._mavlink
+        return {"corrupt packets (garbage bytes, bad CRC)": mavlink.vehicle.corrupt,
+                "packets refused for their signature": mavlink.refused,
+                "position or attitude samples not finite": mavlink.vehicle.not_finite}
 
     def recent_statustexts(self, since_s: float | None = None) -> list[str]:
         with self._mavlink.cond:

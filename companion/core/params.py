@@ -76,10 +76,12 @@ class MissionParams:
     lost_hold_s: float = 3.0  # line lost, no marker: hold this long, then land (ours)
     recovered_s: float = 1.0  # a loss is over once the line is followed this long again (ours)
     frame_timeout_s: float = 1.0  # no new frame for this long: hold, then land (ours)
+    landed_height_m: float = 0.05  # below this with landed telemetry the mission is over (ours)
+    centring_timeout_s: float = 15.0  # not centred over the marker this long: land (ours;
+    # centring takes 2 to 3 s on the default track, longer only when the control loop is late)
     # The same frame while the vehicle moved farther than this: the camera froze (ours: 7 px
     # of floor at 1 m, under one 5 Hz frame at the mission's 0.25 m/s; estimate noise is mm).
     frozen_motion_m: float = 0.05
-    landed_height_m: float = 0.05  # below this with landed telemetry the mission is over (ours)
 
     def __post_init__(self) -> None:
         lo, hi = self.hover_band_m
@@ -89,6 +91,7 @@ class MissionParams:
         _check(self.frame_timeout_s > 0, "frame_timeout_s must be > 0")
         _check(self.frozen_motion_m > 0, "frozen_motion_m must be > 0")
         _check(self.landed_height_m > 0, "landed_height_m must be > 0")
+        _check(self.centring_timeout_s > 0, "centring_timeout_s must be > 0")
 
 
 @dataclass(frozen=True)

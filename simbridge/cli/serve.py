@@ -1,12 +1,13 @@
 """``simbridge serve``: the simulated vehicle in real time, as a PX4 or ArduPilot autopilot.
 
 PX4 persona (default): sends to the offboard-API port 127.0.0.1:14540 (MAVSDK's and the
-companion's ``udpin://0.0.0.0:14540``) and to a ground station on 127.0.0.1:14550 (QGC, MAVProxy
+companion's ``udpin:127.0.0.1:14540``) and to a ground station on 127.0.0.1:14550 (QGC, MAVProxy
 ``--master udpin:0.0.0.0:14550``). ArduPilot persona: serves tcp 127.0.0.1:5760 like ArduPilot
 SITL's SERIAL0. The camera is an MJPEG stream at ``http://127.0.0.1:PORT/stream.mjpg``,
 advertised by a MAVLink camera component (compid 100). Ctrl-C or SIGTERM stops it cleanly.
 With ``--signing-key`` every link signs what it sends and refuses every packet not signed with
-that key (:mod:`simbridge.mavlink.link`).
+that key (:mod:`simbridge.mavlink.link`). ``--link-loss`` and the other ``--link-*`` options put
+the proxy's faults on every MAVLink link (:mod:`simbridge.faults.inline`).
 
 Wiring: :func:`add_serve_arguments` fills a parser, :func:`run_serve` runs it and returns the
 exit code (0 after a clean stop, 2 for a configuration error such as a taken port);
@@ -20,10 +21,12 @@ import logging
 import threading
 import time
 from contextlib import ExitStack
+from pathlib import Path
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
+from simbridge.cli.link_fault_options import add_link_fault_arguments, link_faults_from
 from simbridge.cli.options import (
     add_camera_size_argument,
     add_duration_argument,
@@ -37,6 +40,9 @@ from simbridge.cli.options import (
     parse_camera_size,
     stop_on_signals,
 )
+from simbridge.faults.endpoints import EndpointError
+from simbridge.faults.inline import InlineFaults
+from simbridge.faults.link_faults import LinkFaults
 from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.geo import Home, parse_home
@@ -45,6 +51,7 @@ from simbridge.mavlink.persona import Persona
 from simbridge.mavlink.px4 import px4_persona
 from simbridge.mavlink.server import MavlinkServer
 from simbridge.realtime.loop import RealtimeLoop
+from simbridge.realtime.truth import TruthRecorder
 from simbridge.realtime.video import MjpegServer, VideoError
 from simbridge.sensors.camera import Camera, CameraParams, RenderError
 from simbridge.sensors.camera_faults import CameraFaultStage, add_camera_fault_argument
@@ -86,6 +93,10 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
                    help="ardupilot: initial rate of every telemetry stream (ArduCopter's SRx_* "
                    "default is 0: nothing but HEARTBEAT until a client asks)")
 
+    g = parser.add_argument_group(
+        "link faults (on every MAVLink link, each direction on its own; default: none)")
+    add_link_fault_arguments(g, "link-", "simbridge serve starts")
+
     g = parser.add_argument_group("vehicle")
     g.add_argument("--controller", choices=CONTROLLER_PRESETS, default="simulink",
                    help="position controller: the competition's Minidrone gains, or PX4's")
@@ -109,6 +120,9 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--no-video", action="store_true",
                    help="no camera, no video server, no camera component")
     add_camera_fault_argument(parser.add_argument_group("camera faults"))
+    parser.add_argument("--truth-out", metavar="PATH", type=Path, default=None,
+                        help="write the true flight (position at 20 Hz, armed, on the ground, "
+                        "mode changes) as JSON to PATH when serve stops%(default).0s")
     add_duration_argument(parser)
 
 
@@ -148,7 +162,7 @@ def _connections(args: argparse.Namespace) -> list[tuple[str, str]]:
 
 
 _CONFIG_ERRORS = (TrackError, FloorError, RenderError, ControllerError, AutopilotError,
-                  LinkOpenError, VideoError, ValueError)
+                  LinkOpenError, VideoError, EndpointError, ValueError)
 
 
 def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> int:
@@ -162,6 +176,8 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
             return 2
         with stop_on_signals(stop):
             stats = loop.run(stop, args.duration)
+        if loop.truth is not None:
+            loop.truth.write(args.truth_out)
         log.info("stopped after %.1f s: %d steps, %d frames, %d messages served",
                  stats.wall_s, stats.steps, stats.frames, stats.messages)
     return 0
@@ -170,6 +186,8 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
 def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
     if args.camera_fault and args.no_video:
         raise ValueError("--camera-fault needs the camera: drop --no-video")
+    if args.truth_out is not None and not args.truth_out.parent.is_dir():
+        raise ValueError(f"--truth-out {args.truth_out}: no folder {args.truth_out.parent}")
     track = chosen_track(args)
     ap = Autopilot(_rules(args), args.controller, physics_rate_hz=args.physics_rate,
                    seed=args.seed)
@@ -191,17 +209,26 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
         persona = ardupilot_persona(ap, args.home, args.sysid, time.time(), args.stream_rate)
     else:
         persona = px4_persona(ap, args.home, args.sysid, time.time())
+    faults = link_faults_from(args, "link-")
     links = []
     for link_id, (conn, profile) in enumerate(_connections(args)):
-        link = MavlinkLink(conn, args.sysid, args.bind, profile, signing_key=args.signing_key,
-                           link_id=link_id)
+        inline = None
+        if faults != LinkFaults():
+            inline = InlineFaults(conn, faults, f"{args.seed}:{link_id}")
+            stack.callback(inline.close)
+            log.info("link faults on %s: %s", conn, faults)
+        link = MavlinkLink(inline.link_conn if inline else conn, args.sysid, args.bind, profile,
+                           signing_key=args.signing_key, link_id=link_id)
         stack.callback(link.close)
         links.append(link)
+        if inline is not None:
+            inline.start()
     server = MavlinkServer(persona, links, component)
     log.info("simbridge %s vehicle on track %r; MAVLink on %s%s", persona.name, track.name,
              ", ".join(link.name for link in links),
              f"; camera at {video.stream_url}" if video is not None else "")
-    faults = CameraFaultStage(args.camera_fault, args.seed) if args.camera_fault else None
+    truth = TruthRecorder(ap) if args.truth_out is not None else None
+    camera_faults = CameraFaultStage(args.camera_fault, args.seed) if args.camera_fault else None
     return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None,
-                        camera_faults=faults,
+                        truth=truth, camera_faults=camera_faults,
                         stream_gate=video.set_connected if video is not None else None)

@@ -30,6 +30,7 @@ from numpy.typing import NDArray
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.mavlink.server import MavlinkServer
+from simbridge.realtime.truth import TruthRecorder
 from simbridge.sensors.camera import Camera
 from simbridge.sensors.camera_faults import CameraFaultStage
 from simbridge.sensors.frame_queue import FrameQueue, FrameSink
@@ -63,7 +64,8 @@ class RealtimeStats:
 
 class RealtimeLoop:
     """See the module docstring. ``camera`` and ``frame_sink`` go together (or both None);
-    ``stream_gate`` is told whether the fault stage has the stream connected."""
+    ``truth`` records the true flight after every step; ``stream_gate`` is told whether the
+    camera fault stage has the stream connected."""
 
     def __init__(
         self,
@@ -74,6 +76,7 @@ class RealtimeLoop:
         params: RealtimeParams = RealtimeParams(),
         clock: Callable[[], float] = time.monotonic,
         sleep: Callable[[float], None] = time.sleep,
+        truth: TruthRecorder | None = None,
         camera_faults: CameraFaultStage | None = None,
         stream_gate: Callable[[bool], None] | None = None,
     ) -> None:
@@ -86,6 +89,7 @@ class RealtimeLoop:
         self.params = params
         self._clock = clock
         self._sleep = sleep
+        self.truth = truth
         self.dt_s = autopilot.dt_s
         self._camera_steps = 0
         self._latency_steps = 0
@@ -127,6 +131,8 @@ class RealtimeLoop:
                 k += 1
                 self.ap.step(k * dt)
                 self._capture(k)
+                if self.truth is not None:
+                    self.truth.step(k)
             self.stats.steps = k
             if self.server is not None:
                 self.server.emit(k * dt)

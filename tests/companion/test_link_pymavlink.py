@@ -12,8 +12,8 @@ from collections.abc import Iterator
 import pytest
 
 from companion.adapters.mavlink_names import mode_name
-from companion.adapters.pymavlink_connection import PymavlinkParams
 from companion.adapters.pymavlink_link import PymavlinkLink
+from companion.adapters.pymavlink_params import PymavlinkParams
 from companion.adapters.vehicle_link import (
     AutopilotKind,
     CommandRefused,
@@ -25,7 +25,7 @@ from companion.core.types import Setpoint
 from tests.support.fake_vehicle import FakeVehicle, M, vehicle_and_link
 from tests.support.ports import free_port
 
-FAST = PymavlinkParams(ack_timeout_s=0.05, heartbeat_timeout_s=0.5, mode_confirm_s=0.5)
+FAST = PymavlinkParams(ack_timeout_s=0.05, heartbeat_timeout_s=0.5, mode_confirm_max_s=0.5)
 
 
 @pytest.fixture
@@ -187,3 +187,11 @@ def test_telemetry_without_heartbeats_keeps_the_link(px4: tuple[FakeVehicle, Pym
 ])
 def test_mode_names(kind: AutopilotKind, custom_mode: int, name: str) -> None:
     assert mode_name(kind, custom_mode) == name
+
+
+def test_a_setpoint_on_a_closed_link_is_link_lost() -> None:
+    """Found by redline-fuzz: a setpoint after close() raised AttributeError, not LinkLost."""
+    link = PymavlinkLink("udpin:127.0.0.1:14540", FAST)  # never opened: nothing is bound
+    link.close()
+    with pytest.raises(LinkLost, match="is closed"):
+        link.send_setpoint(Setpoint(0.0, 0.0, -1.0, 0.0))
