@@ -121,9 +121,7 @@ class Pilot:
             telemetry = self._telemetry  # hold on the last sample the envelope admitted
         if self._yaw_rad is None:
             self._yaw_rad = telemetry.yaw_rad
-        if self.tracker and refusal is None and self.state is not MissionState.HOLDING:
-            # A hold is not flown by the line: floor it drifts over (an overshoot while frames
-            # are stopped or the line is lost) must stay a candidate when the line comes back.
+        if self.tracker and refusal is None:
             self.tracker.remember(telemetry)
         vision = None
         if self._unseen and self._latest is not None and refusal is None:

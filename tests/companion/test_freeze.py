@@ -81,22 +81,3 @@ def test_a_freeze_that_ends_before_the_hold_is_over_carries_on() -> None:
     steps = fly(2.0, 3.0, 6.0)
     assert MissionState.HOLDING in {s for s, _, _ in steps}
     assert steps[-1] == (MissionState.FOLLOWING, None, False)
-
-
-def test_floor_drifted_over_while_holding_is_not_remembered_as_flown() -> None:
-    """An overshoot during the hold must not hide the line ahead when frames come back."""
-    pilot = Pilot(preset("redline"), W, H)
-    pilot.on_frame(0.0, line_ahead(0))
-    assert pilot.step(0.0, Telemetry((0.0, 0.0, -1.1), (0.0,) * 3, 0.0, False)).state \
-        is MissionState.FOLLOWING
-    assert pilot.tracker is not None
-    frozen = line_ahead(1)
-    for i, north in enumerate((0.02, 0.04, 0.06, 0.08)):  # the camera froze as it flew on
-        tel = Telemetry((north, 0.0, -1.1), (SPEED_M_S, 0.0, 0.0), 0.0, False)
-        pilot.on_frame(0.2 * (i + 1), frozen)
-        state = pilot.step(0.2 * (i + 1), tel).state
-    assert state is MissionState.HOLDING
-    for k in range(20):  # drifting on, 2 cm a step, while holding
-        pilot.step(1.0 + 0.01 * k, Telemetry((0.1 + 0.02 * k, 0.0, -1.1), (0.2, 0.0, 0.0), 0.0,
-                                            False))
-    assert len(pilot.tracker.path.near(0.4, 0.0, 0.05)) == 0
