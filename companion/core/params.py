@@ -79,6 +79,9 @@ class MissionParams:
     landed_height_m: float = 0.05  # below this with landed telemetry the mission is over (ours)
     centring_timeout_s: float = 15.0  # not centred over the marker this long: land (ours;
     # centring takes 2 to 3 s on the default track, longer only when the control loop is late)
+    # The same frame while the vehicle moved farther than this: the camera froze (ours: 7 px
+    # of floor at 1 m, under one 5 Hz frame at the mission's 0.25 m/s; estimate noise is mm).
+    frozen_motion_m: float = 0.05
 
     def __post_init__(self) -> None:
         lo, hi = self.hover_band_m
@@ -86,6 +89,7 @@ class MissionParams:
         _check(self.lost_hold_s >= 0, "lost_hold_s must be >= 0")
         _check(self.recovered_s >= 0, "recovered_s must be >= 0")
         _check(self.frame_timeout_s > 0, "frame_timeout_s must be > 0")
+        _check(self.frozen_motion_m > 0, "frozen_motion_m must be > 0")
         _check(self.landed_height_m > 0, "landed_height_m must be > 0")
         _check(self.centring_timeout_s > 0, "centring_timeout_s must be > 0")
 

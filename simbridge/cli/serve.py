@@ -56,6 +56,7 @@ from simbridge.realtime.loop import RealtimeLoop
 from simbridge.realtime.truth import TruthRecorder
 from simbridge.realtime.video import MjpegServer, VideoError
 from simbridge.sensors.camera import Camera, CameraParams, RenderError
+from simbridge.sensors.camera_faults import CameraFaultStage, add_camera_fault_argument
 from simbridge.vehicle.controller_params import CONTROLLER_PRESETS, ControllerError
 from simbridge.world.floor import FloorError, FloorMap, FloorParams
 from simbridge.world.track import TrackError
@@ -120,6 +121,7 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     add_video_arguments(g)
     g.add_argument("--no-video", action="store_true",
                    help="no camera, no video server, no camera component")
+    add_camera_fault_argument(parser.add_argument_group("camera faults"))
     parser.add_argument("--truth-out", metavar="PATH", type=Path, default=None,
                         help="write the true flight (position at 20 Hz, armed, on the ground, "
                         "mode changes) as JSON to PATH when serve stops%(default).0s")
@@ -178,6 +180,8 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
 
 
 def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
+    if args.camera_fault and args.no_video:
+        raise ValueError("--camera-fault needs the camera: drop --no-video")
     if args.truth_out is not None and not args.truth_out.parent.is_dir():
         raise ValueError(f"--truth-out {args.truth_out}: no folder {args.truth_out.parent}")
     track = chosen_track(args)
@@ -221,5 +225,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
              ", ".join(link.name for link in links),
              f"; camera at {video.stream_url}" if video is not None else "")
     truth = TruthRecorder(ap) if args.truth_out is not None else None
+    camera_faults = CameraFaultStage(args.camera_fault, args.seed) if args.camera_fault else None
     return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None,
-                        truth=truth)
+                        truth=truth, camera_faults=camera_faults,
+                        stream_gate=video.set_connected if video is not None else None)

@@ -101,10 +101,10 @@ def pilot_params() -> st.SearchStrategy[PilotParams]:
         PlannerParams, positive(1.0), positive(0.05), positive(0.05), st.floats(0.3, 10.0),
         positive(50.0), finite(0.0, 50.0), finite(0.0, 1.0), finite(0.0, 5.0))
     mission = st.builds(
-        lambda lo, d, hold, recovered, frames, landed: MissionParams(
-            (lo, lo + d), hold, recovered, frames, landed),
+        lambda lo, d, hold, recovered, frames, landed, frozen: MissionParams(
+            (lo, lo + d), hold, recovered, frames, landed, frozen_motion_m=frozen),
         positive(5.0), st.floats(1e-3, 5.0), finite(0.0, 30.0), finite(0.0, 30.0), positive(10.0),
-        positive(1.0))
+        positive(1.0), positive(1.0))
     tracking = st.builds(
         TrackingParams, st.floats(0.01, 2 * math.pi), positive(1.0), positive(1.0),
         st.integers(1, 10**5), st.integers(1, 40), st.integers(1, 1000), positive(1.0),
