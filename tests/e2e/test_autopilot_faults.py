@@ -63,5 +63,6 @@ def test_an_estimate_jump_is_refused_and_lands_at_once(procs: Processes) -> None
 def test_a_reboot_in_flight_is_a_lost_link(procs: Processes) -> None:
     run, sim = _fly(procs, "ardupilot", "--autopilot-fault", f"reboot:{FAULT_S}:4")
     assert run.returncode == LINK_LOST, _says(run, sim)
-    assert "nothing from the vehicle" in run.stdout and "(no heartbeat, no telemetry)" in run.stdout
-    assert "before it: position telemetry stopped" in run.stdout
+    # the first symptom: position telemetry stops; held for telemetry_lost_s (2 s), then the
+    # landing is asked of a vehicle that is still silent
+    assert "position telemetry stopped (last sample 2.0 s ago)" in run.stdout, _says(run, sim)
