@@ -22,8 +22,11 @@ lint: venv
 	$(BIN)/ruff check companion simbridge redline_mavlink tools tests
 	$(BIN)/mypy
 
+# the fast tier in this process; the real-time tier (real processes and sockets, mostly waiting
+# on the wall clock) two tests at a time
 test: lint
-	$(BIN)/pytest -q
+	$(BIN)/pytest -q -m "not realtime"
+	$(BIN)/pytest -q -m realtime -n 2
 
 clean:
 	rm -rf $(VENV) flight-demo
