@@ -125,6 +125,10 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     parser.add_argument("--truth-out", metavar="PATH", type=Path, default=None,
                         help="write the true flight (position at 20 Hz, armed, on the ground, "
                         "mode changes) as JSON to PATH when serve stops%(default).0s")
+    parser.add_argument("--metrics-json", metavar="PATH", type=Path, default=None,
+                        help="write the flight's metrics, judged on the truth as a lockstep "
+                        "flight is (landing and path error, mission time), as JSON to PATH "
+                        "when serve stops; they are logged at touch-down too%(default).0s")
     add_autopilot_fault_arguments(parser)
     add_duration_argument(parser)
 
@@ -172,8 +176,13 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
             return 2
         with stop_on_signals(stop):
             stats = loop.run(stop, args.duration)
-        if loop.truth is not None:
-            loop.truth.write(args.truth_out)
+        truth = loop.truth
+        assert truth is not None  # serve always keeps one
+        truth.frames = stats.frames
+        if args.truth_out is not None:
+            truth.write(args.truth_out)
+        if args.metrics_json is not None:
+            truth.write_metrics(args.metrics_json)
         log.info("stopped after %.1f s: %d steps, %d frames, %d messages served",
                  stats.wall_s, stats.steps, stats.frames, stats.messages)
     return 0
@@ -182,8 +191,9 @@ def run_serve(args: argparse.Namespace, stop: threading.Event | None = None) -> 
 def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
     if args.camera_fault and args.no_video:
         raise ValueError("--camera-fault needs the camera: drop --no-video")
-    if args.truth_out is not None and not args.truth_out.parent.is_dir():
-        raise ValueError(f"--truth-out {args.truth_out}: no folder {args.truth_out.parent}")
+    for option, path in (("--truth-out", args.truth_out), ("--metrics-json", args.metrics_json)):
+        if path is not None and not path.parent.is_dir():
+            raise ValueError(f"{option} {path}: no folder {path.parent}")
     track = chosen_track(args)
     ap = Autopilot(_rules(args), args.controller, physics_rate_hz=args.physics_rate,
                    seed=args.seed)
@@ -224,7 +234,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
     log.info("simbridge %s vehicle on track %r; MAVLink on %s%s", persona.name, track.name,
              ", ".join(link.name for link in links),
              f"; camera at {video.stream_url}" if video is not None else "")
-    truth = TruthRecorder(ap) if args.truth_out is not None else None
+    truth = TruthRecorder(ap, track)
     camera_faults = CameraFaultStage(args.camera_fault, args.seed) if args.camera_fault else None
     return RealtimeLoop(ap, server, camera, video.publish_rgb if video is not None else None,
                         truth=truth, camera_faults=camera_faults,
