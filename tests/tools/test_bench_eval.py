@@ -12,7 +12,8 @@ from redline_tools.bench.eval import main
 @pytest.mark.realtime  # starts the pool's worker processes
 def test_prints_missions_per_second_and_that_both_gave_the_same_rows(
         capsys: pytest.CaptureFixture[str]) -> None:
-    assert main(["--corpus", "default", "--presets", "paper,authors", "--workers", "2", "--json"]) == 0
+    assert main(["--corpus", "default", "--presets", "paper,authors", "--workers", "2",
+                 "--json"]) == 0
     r = json.loads(capsys.readouterr().out)
     assert (r["missions"], r["workers"], r["identical_rows"]) == (2, 2, True)
     assert r["serial_missions_per_s"] > 0 and r["pool_missions_per_s"] > 0
