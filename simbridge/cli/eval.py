@@ -5,13 +5,15 @@ camera/floor condition, for a number of seeds, in lockstep, and prints one table
 Wiring: :func:`add_eval_arguments` fills a parser, :func:`run_eval` flies (through
 :mod:`simbridge.eval`) and prints, returning the exit code: 0 when every mission was flown
 (failed missions included: they are the scoreboard's figures), 1 when one crashed, 2 for bad
-input (an unknown preset, condition or corpus; a track file that does not parse), 130 when
-interrupted (Ctrl-C: the missions not started are dropped, the ones flying end first).
+input (an unknown preset, condition or corpus; a track file that does not parse; ``--ray``
+without Ray installed), 130 when interrupted (Ctrl-C: the missions not started are dropped,
+the ones flying end first).
 """
 
 from __future__ import annotations
 
 import argparse
+import functools
 import logging
 import sys
 import time
@@ -37,6 +39,7 @@ from simbridge.eval.corpus import (
 from simbridge.eval.missions import CRASHED, Row, missions
 from simbridge.eval.output import write_csv, write_json
 from simbridge.eval.pool import default_workers, fly_all
+from simbridge.eval.ray_pool import RayMissingError, fly_on_ray, require_ray
 from simbridge.eval.summary import format_tables, summarise
 from simbridge.harness.flights import PRESET_NAMES
 from simbridge.lockstep.runner import LockstepParams
@@ -106,6 +109,12 @@ def add_eval_arguments(p: argparse.ArgumentParser) -> None:
     flights.add_argument("--workers", type=positive_int_arg, default=default_workers(),
                          metavar="N", help="processes flying missions in parallel; 1 flies "
                          "them in this process (default: this machine's cores, %(default)s)")
+    flights.add_argument("--ray", nargs="?", const="", default=None, metavar="ADDRESS",
+                         help="fly the missions as Ray tasks (needs pip install "
+                         "'redline[cluster]'): alone, on a local Ray started for the run with "
+                         "--workers CPUs; with ADDRESS (e.g. ray://head:10001 or auto), on "
+                         "that existing cluster, whose nodes need redline installed (default: "
+                         "no Ray)")
     out = p.add_argument_group("output")
     out.add_argument("--json", type=Path, metavar="PATH", help="write every mission's row as "
                      "a JSON list")
@@ -122,7 +131,9 @@ def run_eval(args: argparse.Namespace) -> int:
             raise TrackError(f"the {args.corpus} corpus with --random 0 has no track: add "
                              "--random N or --tracks CSV")
         base = LockstepParams(max_time_s=args.max_time)
-    except (TrackError, ValueError) as exc:
+        if args.ray is not None:
+            require_ray()
+    except (TrackError, ValueError, RayMissingError) as exc:
         print(f"simbridge eval: error: {exc}", file=sys.stderr)
         return 2
     if not args.verbose:  # the progress bar and the tables, not every mission's events
@@ -130,13 +141,15 @@ def run_eval(args: argparse.Namespace) -> int:
     todo = missions(args.presets, tracks, args.conditions, args.seeds, base)
     print(f"{len(todo)} missions: {len(args.presets)} presets x {len(tracks)} tracks "
           f"({args.corpus} corpus) x {len(args.conditions)} conditions x {args.seeds} seeds, "
-          f"{min(args.workers, len(todo))} workers")
+          f"{_backend(args, len(todo))}")
     wall0 = time.perf_counter()
     tqdm.monitor_interval = 0  # no monitor thread: the bar updates as each mission ends
     try:
         with tqdm(total=len(todo), unit="mission", file=sys.stderr, disable=None,
                   dynamic_ncols=True) as bar:
-            rows = fly_all(todo, args.workers, lambda row: _advance(bar, row))
+            advance = functools.partial(_advance, bar)
+            rows = (fly_all(todo, args.workers, advance) if args.ray is None
+                    else fly_on_ray(todo, args.ray or None, args.workers, advance))
     except KeyboardInterrupt:
         print("simbridge eval: interrupted: no table (the missions flown so far are not "
               "written)", file=sys.stderr)
@@ -156,6 +169,12 @@ def run_eval(args: argparse.Namespace) -> int:
         log.error("crashed: %s on %s under %s, seed %s: %s", r["preset"], r["track"],
                   r["condition"], r["seed"], r["failure"])
     return 1 if crashed else 0
+
+
+def _backend(args: argparse.Namespace, missions: int) -> str:
+    if args.ray is None:
+        return f"{min(args.workers, missions)} workers"
+    return f"Ray at {args.ray}" if args.ray else f"a local Ray of {args.workers} CPUs"
 
 
 def _advance(bar: tqdm[None], row: Row) -> None:

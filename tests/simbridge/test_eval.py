@@ -6,6 +6,7 @@ from __future__ import annotations
 import csv
 import json
 import math
+import sys
 from pathlib import Path
 
 import pytest
@@ -174,6 +175,15 @@ def test_a_track_file_that_does_not_parse_is_exit_2(
     assert main(["eval", "--max-turn-deg", "175", "--workers", "1"]) == 2
     assert main(["eval", "--corpus", "random", "--random", "0"]) == 2
     assert "has no track" in capsys.readouterr().err
+
+
+def test_ray_without_ray_installed_says_how_to_install_it(
+        monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]) -> None:
+    monkeypatch.setitem(sys.modules, "ray", None)  # what `import ray` sees without Ray
+    assert main(["eval", "--corpus", "default", "--presets", "paper", "--ray"]) == 2
+    err = capsys.readouterr().err
+    assert "simbridge eval: error: --ray needs Ray" in err
+    assert "pip install 'redline[cluster]'" in err
 
 
 def test_fly_takes_the_same_conditions(capsys: pytest.CaptureFixture[str],

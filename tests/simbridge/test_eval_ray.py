@@ -1,0 +1,34 @@
+"""simbridge eval on a local Ray gives the rows a serial run and the process pool give (skipped
+where Ray is not installed: it is the optional extra ``redline[cluster]``)."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+
+import pytest
+
+from simbridge.cli.main import main
+from tests.support.tracks import SHORT_TRACK_CSV
+
+pytest.importorskip("ray")
+
+
+@pytest.mark.realtime  # starts a local Ray (its processes) and the pool's workers
+def test_serial_pool_and_ray_give_identical_rows(
+        tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+    short = tmp_path / "short.csv"
+    short.write_text(SHORT_TRACK_CSV)
+    common = ["eval", "--corpus", "default", "--tracks", str(short), "--presets",
+              "redline,paper", "--conditions", "clean,noise"]
+    rows = {}
+    for name, backend in [("serial", ["--workers", "1"]), ("pool", ["--workers", "2"]),
+                          ("ray", ["--workers", "2", "--ray"])]:
+        out = tmp_path / f"{name}.json"
+        assert main([*common, *backend, "--json", str(out)]) == 0, capsys.readouterr().err
+        rows[name] = json.loads(out.read_text())
+    assert "a local Ray of 2 CPUs" in capsys.readouterr().out
+    assert len(rows["serial"]) == 8
+    assert rows["pool"] == rows["serial"]
+    assert rows["ray"] == rows["serial"]
+    assert sum(r["success"] for r in rows["ray"]) >= 4  # real flights, landed on the marker
