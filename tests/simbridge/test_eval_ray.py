@@ -9,9 +9,13 @@ from pathlib import Path
 import pytest
 
 from simbridge.cli.main import main
+from simbridge.eval.missions import CRASHED, Mission, missions
+from simbridge.eval.pool import fly_all
+from simbridge.eval.ray_pool import fly_on_ray
+from simbridge.world.track import parse_track_csv
 from tests.support.tracks import SHORT_TRACK_CSV
 
-pytest.importorskip("ray")
+ray = pytest.importorskip("ray")
 
 
 @pytest.mark.realtime  # starts a local Ray (its processes) and the pool's workers
@@ -32,3 +36,19 @@ def test_serial_pool_and_ray_give_identical_rows(
     assert rows["pool"] == rows["serial"]
     assert rows["ray"] == rows["serial"]
     assert sum(r["success"] for r in rows["ray"]) >= 4  # real flights, landed on the marker
+
+
+@pytest.mark.realtime  # starts a local Ray (its processes)
+def test_a_crash_is_a_row_and_a_callers_ray_is_left_running() -> None:
+    short = parse_track_csv(SHORT_TRACK_CSV, "short")
+    todo = missions(["redline"], [short], ["clean"], 2)
+    todo.insert(1, Mission("no-such-preset", short, "clean", 0))
+    ray.init(num_cpus=1, include_dashboard=False, log_to_driver=False)
+    try:
+        done: list[str] = []
+        rows = fly_on_ray(todo, None, 1, progress=lambda row: done.append(row["preset"]))
+        assert ray.is_initialized()  # the caller's session, not this run's to stop
+    finally:
+        ray.shutdown()
+    assert rows == fly_all(todo, workers=1)
+    assert rows[1]["failure_kind"] == CRASHED and sorted(done) == sorted(m.preset for m in todo)
