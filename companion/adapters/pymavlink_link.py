@@ -45,10 +45,10 @@ import time
 from collections.abc import Callable
 
 from companion.adapters.mavlink_names import PX4_AUTO, command_name, result_name
+from companion.adapters.pymavlink_camera import stream_uris
 from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection
 from companion.adapters.pymavlink_params import PymavlinkParams
 from companion.adapters.vehicle_link import (
-    CAMERA_COMPIDS,
     AutopilotKind,
     CommandRefused,
     LinkLost,
@@ -69,6 +69,7 @@ _PX4_OFFBOARD = 6  # PX4 main mode
 _PX4_SUB_LOITER, _PX4_SUB_LAND = 3, 6
 _AP_GUIDED, _AP_LOITER, _AP_LAND = 4, 5, 9
 _LANDED_IN_AIR, _LANDED_TAKEOFF = 2, 3  # MAV_LANDED_STATE (docs/mavlink.md)
+_ROSE_M = 0.1  # ours: risen this far since the take-off command, the vehicle is taking off
 _ACCEPTED: int = MAV.MAV_RESULT_ACCEPTED
 
 
@@ -101,8 +102,8 @@ class PymavlinkLink(VehicleLink):
 
         ``done`` (called under the connection's lock) says whether the vehicle's state already
         shows the command carried out. On a lossy link the first ACK can be lost: then a
-        vehicle showing it done counts as ACCEPTED, even when a resend is refused for it
-        (a second NAV_TAKEOFF: "already flying")."""
+        vehicle showing it done counts as ACCEPTED, even when a resend is refused for it (a
+        second NAV_TAKEOFF: "already flying"; its heartbeat is given time to show it)."""
         mavlink = self._mavlink
         padded = [*params, *([0.0] * (7 - len(params)))]
         target = mavlink.compid if compid is None else compid
@@ -129,7 +130,7 @@ class PymavlinkLink(VehicleLink):
                         continue
                 if ack.result == MAV.MAV_RESULT_ACCEPTED or not check:
                     return ack.result
-                if attempt > 0 and self._shows_done(command, done):
+                if attempt > 0 and self._shows_done(command, done, wait=True):
                     return _ACCEPTED
                 self._clock.sleep(0.1)  # the STATUSTEXT explaining a refusal may trail the ACK
                 raise CommandRefused(command_name(command), result_name(ack.result),
@@ -142,12 +143,18 @@ class PymavlinkLink(VehicleLink):
                                  + mavlink.signing_hint, self._text_since(sent_s))
         return None
 
-    def _shows_done(self, command: int, done: Callable[[], bool] | None) -> bool:
+    def _shows_done(self, command: int, done: Callable[[], bool] | None,
+                    wait: bool = False) -> bool:
+        """Whether the vehicle shows ``command`` done; ``wait``: give its heartbeat time to."""
         if done is None:
             return False
-        with self._mavlink.cond:
-            if not done():
-                return False
+        if wait:
+            shown = self._heartbeat_shows(done)
+        else:
+            with self._mavlink.cond:
+                shown = done()
+        if not shown:
+            return False
         log.info("%s: its ACK was lost, but the vehicle shows it carried out",
                  command_name(command))
         return True
@@ -251,9 +258,11 @@ class PymavlinkLink(VehicleLink):
 
     def takeoff(self, altitude_m: float) -> None:
         vehicle = self._mavlink.vehicle
+        start_down = vehicle.position[2] if vehicle.position else 0.0
 
-        def climbing() -> bool:  # the autopilot's land detector says it is taking off or up
-            return vehicle.landed_state in (_LANDED_IN_AIR, _LANDED_TAKEOFF)
+        def climbing() -> bool:  # the land detector says taking off or up, or it has risen
+            rose = vehicle.position is not None and vehicle.position[2] < start_down - _ROSE_M
+            return rose or vehicle.landed_state in (_LANDED_IN_AIR, _LANDED_TAKEOFF)
 
         if self._mavlink.kind is AutopilotKind.PX4:
             self._set_param("MIS_TAKEOFF_ALT", altitude_m)
@@ -365,36 +374,4 @@ class PymavlinkLink(VehicleLink):
             return self._mavlink.vehicle.statustexts(since_s)
 
     def video_stream_uris(self, timeout_s: float) -> list[str]:
-        mavlink = self._mavlink
-        deadline = time.monotonic() + timeout_s
-        with mavlink.cond:
-            seen = sorted(mavlink.camera_compids)
-        order = seen + [c for c in CAMERA_COMPIDS if c not in seen]
-        legacy = False
-        next_ask = 0.0
-        while True:
-            with mavlink.cond:
-                found = [uri for c in order for uri in mavlink.streams.get(c, [])]
-            if found:
-                return found
-            now = time.monotonic()
-            if now >= deadline:
-                return []
-            if now >= next_ask:
-                for compid in order:
-                    if legacy:
-                        self._command(MAV.MAV_CMD_REQUEST_CAMERA_INFORMATION, 1,
-                                      compid=compid, wait=False)
-                        self._command(MAV.MAV_CMD_REQUEST_VIDEO_STREAM_INFORMATION, 0,
-                                      compid=compid, wait=False)
-                    else:
-                        self._command(MAV.MAV_CMD_REQUEST_MESSAGE,
-                                      MAV.MAVLINK_MSG_ID_CAMERA_INFORMATION,
-                                      compid=compid, wait=False)
-                        self._command(MAV.MAV_CMD_REQUEST_MESSAGE,
-                                      MAV.MAVLINK_MSG_ID_VIDEO_STREAM_INFORMATION, 0,
-                                      compid=compid, wait=False)
-                legacy = not legacy
-                next_ask = now + 0.5
-            with mavlink.cond:
-                mavlink.cond.wait(timeout=0.1)
+        return stream_uris(self._mavlink, self._command, timeout_s)
