@@ -135,7 +135,7 @@ class PymavlinkLink(VehicleLink):
                 self._clock.sleep(0.1)  # the STATUSTEXT explaining a refusal may trail the ACK
                 raise CommandRefused(command_name(command), result_name(ack.result),
                                      self._text_since(sent_s))
-        if self._shows_done(command, done):
+        if self._shows_done(command, done, wait=True):
             return _ACCEPTED
         if check:
             raise CommandRefused(command_name(command),
