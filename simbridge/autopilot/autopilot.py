@@ -2,15 +2,12 @@
 
 Every method takes the time ``t_s`` from the caller (wall clock in real time, simulated clock in
 lockstep runs); nothing here reads a clock or sleeps, so one seed gives one trajectory, bit for
-bit. The MAVLink personas (PX4, ArduPilot Copter) only translate messages to and from this class;
-:class:`~simbridge.autopilot.rules.AutopilotRules` holds where the two stacks differ
-(docs/mavlink.md). The :class:`Autopilot` owns the flight state (armed, mode, landed state,
-failsafe) and its transitions; its parts keep the rest: the estimate (:mod:`.estimate`), the
-setpoints each mode flies (:mod:`.targets`), the offboard stream (:mod:`.offboard`), touch-down
-detection (:mod:`.landing`), auto-disarm (:mod:`.disarm`), the messages (:mod:`.events`), the
-physics rate (:mod:`.physics_rate`). Faults on purpose come through :meth:`Autopilot.failsafe`
-and :meth:`Autopilot.shift_estimate` (:mod:`simbridge.mavlink.fault_injection`).
-"""
+bit. The personas (PX4, ArduPilot Copter) translate MAVLink to and from this class;
+:class:`~simbridge.autopilot.rules.AutopilotRules` holds where the stacks differ (docs/mavlink.md).
+It owns the flight state (armed, mode, landed state, failsafe); its parts keep the rest:
+:mod:`.estimate`, :mod:`.targets`, :mod:`.offboard`, :mod:`.landing`, :mod:`.disarm`,
+:mod:`.events`, :mod:`.physics_rate`, :mod:`.precland`. Faults on purpose come through
+:meth:`Autopilot.failsafe` and :meth:`Autopilot.shift_estimate`."""
 
 from __future__ import annotations
 
@@ -28,6 +25,7 @@ from simbridge.autopilot.physics_rate import (
     checked_physics_rate,
     steps_in,
 )
+from simbridge.autopilot.precland import PrecisionLanding
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules, EstimateNoise
 from simbridge.autopilot.targets import Setpoints, Vec3
 from simbridge.autopilot.telemetry import AutopilotEvent, VehicleTelemetry
@@ -80,6 +78,8 @@ class Autopilot:
         self._mode = FlightMode.HOLD
         self._landed = LandedState.ON_GROUND if self.vehicle.on_ground else LandedState.IN_AIR
         self._failsafe: str | None = None
+        self.precland: PrecisionLanding | None = None  # the stack's (its persona sets it)
+        self.precision = False  # in LAND: the precision landing (PX4 PRECLAND, ArduPilot PLND)
         self._refusal: str | None = None
         self._target: Vec3 | None = None
         self._target_yaw = self._setpoints.yaw
@@ -184,6 +184,14 @@ class Autopilot:
         self._enter_land()
         return self._accept(clear_failsafe=True)
 
+    def precision_land(self, t_s: float) -> CommandResult:
+        """Land, steered by the landing targets (:attr:`precland`, ``precland.targets``)."""
+        assert self.precland is not None
+        self._enter_land()
+        self.precision = True
+        self.precland.start(t_s, self._est)
+        return self._accept(clear_failsafe=True)
+
     def set_mode(self, t_s: float, mode: FlightMode) -> CommandResult:
         """Switch mode. OFFBOARD may need a setpoint stream first (see :attr:`refusal_reason`);
         TAKEOFF and LAND are :meth:`takeoff` and :meth:`land`; HOLD holds the current position."""
@@ -245,6 +253,8 @@ class Autopilot:
             self._offboard_lost(t_s)
         self._tel_cache = self._truth_cache = None
         sp = self._setpoints
+        if self.precision and self._mode is _LAND and self.precland is not None:
+            self.precland.guide(t_s, self._est, sp, self._say)
         target = sp.target(self._mode, self._landed) if self._armed else None
         yaw = sp.target_yaw(self._mode, self._landed)
         if target is not None:
@@ -331,7 +341,7 @@ class Autopilot:
     def _enter_land(self) -> None:
         self._leave_takeoff()
         self._setpoints.land_here(self._est, self._current_yaw())
-        self._mode = FlightMode.LAND
+        self._mode, self.precision = FlightMode.LAND, False
         if self._landed == LandedState.IN_AIR:
             self._landed = LandedState.LANDING
 

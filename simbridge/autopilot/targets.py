@@ -37,6 +37,7 @@ class Setpoints:
         self.climb_d = d
         self.land_ne = (n, e)
         self.descend_d = d
+        self.land_hold_d: float | None = None  # precision landing: hold this height, not descend
 
     def hold_here(self, est: KinematicState, yaw_rad: float) -> None:
         self.hold = (est.n_m, est.e_m, min(0.0, est.d_m))
@@ -45,6 +46,7 @@ class Setpoints:
     def land_here(self, est: KinematicState, yaw_rad: float) -> None:
         self.land_ne = (est.n_m, est.e_m)
         self.descend_d = min(0.0, est.d_m)
+        self.land_hold_d = None
         self.yaw = yaw_rad
 
     def take_off_here(
@@ -82,6 +84,9 @@ class Setpoints:
         if mode is _LAND:
             if landed is _ON_GROUND:
                 return None
+            if self.land_hold_d is not None:  # the descent resumes from this height
+                self.descend_d = self.land_hold_d
+                return (self.land_ne[0], self.land_ne[1], self.land_hold_d)
             self.descend_d = min(
                 LAND_SETPOINT_BELOW_FLOOR_M, self.descend_d + rules.land_speed_m_s * dt
             )

@@ -41,6 +41,9 @@ def add_autopilot_fault_arguments(parser: argparse.ArgumentParser) -> None:
                    help="answer this command DENIED; repeatable. arm: an arming request; "
                    "takeoff: NAV_TAKEOFF; land: NAV_LAND or a switch to the land mode; mode: "
                    "every DO_SET_MODE%(default).0s")
+    g.add_argument("--drop-landing-target-after", metavar="N", type=int, default=None,
+                   help="the autopilot hears the first N LANDING_TARGET messages and no more "
+                   "(targets that stop mid-descent)%(default).0s")
     g.add_argument("--ignore-command", metavar="NAME", action="append", default=[],
                    choices=COMMAND_NAMES,
                    help="never answer this command (names as --refuse-command); "
@@ -51,4 +54,9 @@ def fault_injection(args: argparse.Namespace, stack: FlightStack) -> FaultInject
     """The faults the options ask for, checked against ``stack``'s modes."""
     check_pilot_modes(stack, args.autopilot_fault)
     commands = CommandFaults(frozenset(args.refuse_command), frozenset(args.ignore_command))
-    return FaultInjection(args.autopilot_fault, commands)
+    injection = FaultInjection(args.autopilot_fault, commands)
+    if args.drop_landing_target_after is not None:
+        if args.drop_landing_target_after < 0:
+            raise ValueError("--drop-landing-target-after must be >= 0")
+        injection.landing_targets_kept = args.drop_landing_target_after
+    return injection

@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import argparse
 import logging
+import math
 import threading
 import time
 from contextlib import ExitStack
@@ -97,6 +98,9 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--home", metavar="LAT,LON,ALT", type=usage_type(parse_home),
                    default="47.397742,8.545594,488.0",
                    help="where local (0, 0, 0) is, degrees and metres AMSL (PX4 SITL's home)")
+    g.add_argument("--param", metavar="NAME=VALUE", action="append", default=[],
+                   help="set an autopilot parameter at boot, as a parameter file does (e.g. "
+                   "PLD_BTOUT=1 or PLND_ENABLED=1); repeatable%(default).0s")
     g.add_argument("--stream-rate", metavar="HZ", type=float, default=0.0,
                    help="ardupilot: initial rate of every telemetry stream (ArduCopter's SRx_* "
                    "default is 0: nothing but HEARTBEAT until a client asks)")
@@ -227,6 +231,16 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
         persona = px4_persona(ap, args.home, args.sysid, time.time())
     faults = link_faults_from(args, "link-")
     persona.faults = fault_injection(args, persona.stack)
+    for item in args.param:
+        name, sep, value = item.partition("=")
+        try:
+            number = float(value)
+        except ValueError:
+            number = math.nan
+        if not sep or not math.isfinite(number):
+            raise ValueError(f"--param {item!r}: give NAME=VALUE with a number")
+        persona.params.set_value(name.strip(), number)
+        log.info("parameter %s = %g", name.strip(), number)
     links = []
     for link_id, (conn, profile) in enumerate(_connections(args)):
         inline = None

@@ -19,12 +19,13 @@ Mission Planner do at connect); ``initial_stream_rate_hz`` changes that for lazy
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, FlightMode, LandedState, Severity
+from simbridge.autopilot.precland_ardupilot import ArduPilotPrecisionLanding
 from simbridge.mavlink import messages
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.messages import Message, Reply
@@ -92,11 +93,28 @@ class ArduPilotStack:
     def __init__(self, initial_stream_rate_hz: float = 0.0) -> None:
         self._hold_mode = STABILIZE  # ArduCopter boots in STABILIZE
         self._initial_rate = initial_stream_rate_hz
+        self._precland = ArduPilotPrecisionLanding()
+        self._frame_said = False  # "Plnd: Frame not supported" is said once
+
+    def make_precland(self, ap: Autopilot) -> ArduPilotPrecisionLanding:
+        return self._precland
 
     def make_params(self, ap: Autopilot, sysid: int) -> ParamTable:
         r = ap.rules
         delay = r.disarm_after_land_s if r.disarm_after_land_s is not None else 0.0
         ctl = ap.controller.params
+        pl = self._precland
+        prec = pl.params
+
+        def plnd(field: str, choices: tuple[float, ...] | float) -> Callable[[float], None]:
+            def apply(v: float) -> None:  # a tuple: the values allowed; a number: the top
+                ok = v in choices if isinstance(choices, tuple) else 0.0 <= v <= choices
+                if not ok:
+                    raise ValueError(f"{field} {v} not allowed")
+                whole = field not in ("xy_dist_max_m", "timeout_s", "alt_min_m", "alt_max_m")
+                pl.set(**{field: round(v) if whole else v})
+            return apply
+
         return ParamTable(
             [
                 Param("DISARM_DELAY", round(delay), INT8),
@@ -113,7 +131,15 @@ class ArduPilotStack:
                 Param("ARMING_CHECK", 1, INT32),
                 Param("FRAME_CLASS", 1, INT8),  # quad
                 Param("FRAME_TYPE", 1, INT8),  # X
-                Param("PLND_ENABLED", 0, INT8),
+                Param("PLND_ENABLED", prec.enabled, INT8, plnd("enabled", (0, 1))),
+                Param("PLND_TYPE", prec.type, INT8, plnd("type", (0, 1, 2, 3, 4))),
+                Param("PLND_XY_DIST_MAX", prec.xy_dist_max_m, REAL32, plnd("xy_dist_max_m", 10)),
+                Param("PLND_STRICT", prec.strict, INT8, plnd("strict", (0, 1, 2))),
+                Param("PLND_RET_MAX", prec.ret_max, INT8, plnd("ret_max", 10)),
+                Param("PLND_TIMEOUT", prec.timeout_s, REAL32, plnd("timeout_s", 20)),
+                Param("PLND_RET_BEHAVE", prec.ret_behave, INT8, plnd("ret_behave", (0, 1))),
+                Param("PLND_ALT_MIN", prec.alt_min_m, REAL32, plnd("alt_min_m", 5)),
+                Param("PLND_ALT_MAX", prec.alt_max_m, REAL32, plnd("alt_max_m", 50)),
                 Param("SYSID_THISMAV", sysid, INT16),
             ],
             self.param_encoding,
@@ -161,7 +187,7 @@ class ArduPilotStack:
         if mode == GUIDED:
             return _accepted_or_failed(ap.set_mode(t_s, FlightMode.OFFBOARD))
         if mode == LAND:
-            return _accepted_or_failed(ap.land(t_s))
+            return self.land(p, t_s)
         if mode in HOLD_MODES:
             r = ap.set_mode(t_s, FlightMode.HOLD)
             if r is CommandResult.ACCEPTED:
@@ -186,6 +212,44 @@ class ArduPilotStack:
 
     def pilot_switch(self, p: PersonaContext, t_s: float, name: str) -> int:
         return self._switch(p, t_s, _PILOT_MODES[name])
+
+    def land(self, p: PersonaContext, t_s: float) -> int:
+        """LAND; with PLND_ENABLED 1 and PLND_TYPE 1 it lands on the landing targets."""
+        if self._precland.params.mavlink:
+            return _accepted_or_failed(p.ap.precision_land(t_s))
+        return _accepted_or_failed(p.ap.land(t_s))
+
+    def landing_target(self, p: PersonaContext, t_s: float, msg: Message) -> None:
+        """BODY_FRD or LOCAL_FRD only; x, y, z over ``distance`` when position_valid, else
+        the angles' line of sight, at ``distance`` (or, without one, down to the floor)."""
+        if not self._precland.params.mavlink:
+            return
+        if msg.frame not in (M.MAV_FRAME_BODY_FRD, M.MAV_FRAME_LOCAL_FRD):
+            if not self._frame_said:
+                self._frame_said = True
+                p.say(t_s, Severity.INFO, "Plnd: Frame not supported")
+            return
+        if msg.position_valid == 1:
+            if not msg.distance > 0:
+                return  # ArduPilot drops it
+            los = (float(msg.x), float(msg.y), float(msg.z))
+        else:
+            los = (-math.tan(msg.angle_y), math.tan(msg.angle_x), 1.0)
+        tel = p.ap.telemetry()
+        if msg.frame == M.MAV_FRAME_BODY_FRD:
+            r = tel.rotation_body_to_ned
+        else:  # LOCAL_FRD: turned with the heading only
+            c, s = math.cos(tel.yaw_rad), math.sin(tel.yaw_rad)
+            r = ((c, -s, 0.0), (s, c, 0.0), (0.0, 0.0, 1.0))
+        ned = [sum(r[i][j] * los[j] for j in range(3)) for i in range(3)]
+        norm = math.sqrt(sum(v * v for v in ned))
+        if not (math.isfinite(norm) and norm > 0 and ned[2] > 0):
+            return
+        scale = (msg.distance / norm if msg.distance > 0
+                 else -tel.position_ned_m[2] / ned[2])  # no distance: down to the floor
+        n, e, d = tel.position_ned_m
+        self._precland.targets.observe(t_s, (n + ned[0] * scale, e + ned[1] * scale,
+                                             d + ned[2] * scale))
 
     def asks_to_land(self, c: CommandArgs) -> bool:
         return round(c.p(2)) == LAND

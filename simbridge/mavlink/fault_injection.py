@@ -13,6 +13,7 @@ booted and disarmed). Both are pure: the persona calls them with its time.
 
 from __future__ import annotations
 
+import logging
 from collections.abc import Iterable
 from dataclasses import dataclass
 
@@ -23,6 +24,7 @@ from simbridge.autopilot.modes import CommandResult, FlightMode, Severity
 from simbridge.mavlink.stack import CommandArgs, FlightStack, PersonaContext
 
 M = mavlink2
+log = logging.getLogger(__name__)
 
 COMMAND_NAMES = ("arm", "takeoff", "land", "mode")
 IGNORE = -1  # "answer": never acknowledged
@@ -90,6 +92,18 @@ class FaultInjection:
         self.schedule = FaultSchedule(tuple(faults))
         self.commands = commands
         self.rebooted = False  # a reboot began since the persona last asked
+        self.landing_targets_kept: int | None = None  # LANDING_TARGETs heard before the rest
+        # are dropped (simbridge serve --drop-landing-target-after); None: all heard
+        self.landing_targets = 0
+
+    def keeps_landing_target(self) -> bool:
+        """Count a LANDING_TARGET; whether the autopilot hears it."""
+        self.landing_targets += 1
+        kept = self.landing_targets_kept
+        if kept is not None and self.landing_targets == kept + 1:
+            log.warning("LANDING_TARGET dropped from the %d-th on (--drop-landing-target-after)",
+                        kept + 1)
+        return kept is None or self.landing_targets <= kept
 
     def step(self, p: PersonaContext, stack: FlightStack, t_s: float) -> None:
         """Start the faults due at ``t_s``."""

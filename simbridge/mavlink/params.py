@@ -96,6 +96,17 @@ class ParamTable:
             p.value = float(int(value)) if p.type in _INT_TYPES else value
         return p
 
+    def set_value(self, name: str, value: float) -> None:
+        """Set a writable parameter to ``value`` (as a parameter file does); ValueError names
+        an unknown, fixed or out-of-range one."""
+        p = self._by_name.get(name)
+        if p is None:
+            raise ValueError(f"unknown parameter {name!r}")
+        if p.on_set is None:
+            raise ValueError(f"parameter {name} is fixed in simbridge ({p.value:g})")
+        p.on_set(value)  # ValueError when out of range
+        p.value = float(round(value)) if p.type in _INT_TYPES else float(value)
+
     def encode(self, p: Param) -> float:
         """PARAM_VALUE.param_value for ``p`` under this table's encoding."""
         if p.type not in _INT_TYPES or self.encoding is ParamEncoding.C_CAST:

@@ -66,6 +66,7 @@ class Persona:
         self.home = home if home is not None else Home()
         self.sysid = sysid
         self.unix_time_at_start_s = unix_time_at_start_s
+        autopilot.precland = stack.make_precland(autopilot)
         self.params = stack.make_params(autopilot, sysid)
         self._status = StatusTextQueue()
         self._commands: dict[int, Handler] = {
@@ -175,6 +176,9 @@ class Persona:
             self._on_command(t_s, msg, reply, link_name)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self._on_set_position_target(t_s, msg)
+        elif kind == "LANDING_TARGET":
+            if self.faults.keeps_landing_target():
+                self.stack.landing_target(self, t_s, msg)
         elif kind == "SET_MODE":
             self.stack.set_mode_message(self, t_s, msg, reply)
         elif kind == "PARAM_REQUEST_READ":
@@ -266,7 +270,7 @@ class Persona:
         return self.stack.set_mode_command(self, t_s, c), []
 
     def _cmd_land(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
-        return self.ap.land(t_s), []
+        return self.stack.land(self, t_s), []
 
     def _cmd_request_message(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
         msg_id = c.message_id(1)

@@ -17,12 +17,13 @@ configure_streams_to_default), for the messages simbridge produces.
 from __future__ import annotations
 
 import math
-from collections.abc import Mapping
+from collections.abc import Callable, Mapping
 
 from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, FlightMode, Severity
+from simbridge.autopilot.precland_px4 import Px4PrecisionLanding
 from simbridge.mavlink import messages
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.messages import Message, Reply
@@ -117,6 +118,11 @@ class Px4Stack:
     def __init__(self) -> None:
         self._hold_mode = MODE_OF[FlightMode.HOLD]  # shown while holding: AUTO.LOITER or
         # POSCTL (a pilot's switch to Position mode with the sticks centred holds still)
+        self._precland = Px4PrecisionLanding(0.0)
+
+    def make_precland(self, ap: Autopilot) -> Px4PrecisionLanding:
+        self._precland = Px4PrecisionLanding(ap.home_ned_m[2])
+        return self._precland
 
     def make_params(self, ap: Autopilot, sysid: int) -> ParamTable:
         r = ap.rules
@@ -128,6 +134,17 @@ class Px4Stack:
 
         def opt(v: float | None) -> float:
             return -1.0 if v is None else float(v)
+
+        pl = self._precland
+
+        def pld(field: str, top: float) -> Callable[[float], None]:
+            def apply(v: float) -> None:
+                if not 0.0 <= v <= top:
+                    raise ValueError(f"{field} out of 0..{top}")
+                pl.set(**{field: round(v) if field == "max_srch" else v})
+            return apply
+
+        prec = pl.params
 
         return ParamTable(
             [
@@ -142,6 +159,13 @@ class Px4Stack:
                 Param("MPC_Z_VEL_MAX_UP", ctl.z_speed_up_max_m_s),
                 Param("MPC_Z_VEL_MAX_DN", ctl.z_speed_down_max_m_s),
                 Param("MPC_TILTMAX_AIR", math.degrees(ctl.tilt_max_rad)),
+                Param("PLD_BTOUT", prec.btout_s, REAL32, pld("btout_s", 50)),
+                Param("PLD_HACC_RAD", prec.hacc_rad_m, REAL32, pld("hacc_rad_m", 10)),
+                Param("PLD_FAPPR_ALT", prec.fappr_alt_m, REAL32, pld("fappr_alt_m", 10)),
+                Param("PLD_SRCH_ALT", prec.srch_alt_m, REAL32, pld("srch_alt_m", 100)),
+                Param("PLD_SRCH_TOUT", prec.srch_tout_s, REAL32, pld("srch_tout_s", 100)),
+                Param("PLD_MAX_SRCH", prec.max_srch, INT32, pld("max_srch", 100)),
+                Param("RTL_PLD_MD", 0, INT32),  # RTL's precision landing: none (PX4 default)
                 Param("RTL_RETURN_ALT", 30.0),  # PX4 default; RTL is not simulated
                 Param("NAV_DLL_ACT", 0, INT32),  # no data-link-loss action (PX4 default)
                 Param("COM_RC_IN_MODE", 4, INT32),  # 4: RC disabled (there is no RC)
@@ -166,6 +190,8 @@ class Px4Stack:
         return base, self._shown(ap), status
 
     def _shown(self, ap: Autopilot) -> int:
+        if ap.precision and ap.mode is FlightMode.LAND:
+            return custom_mode(MAIN_AUTO, SUB_PRECLAND)
         return self._hold_mode if ap.mode is FlightMode.HOLD else MODE_OF[ap.mode]
 
     def autopilot_version(self, sysid: int) -> Message:
@@ -185,6 +211,8 @@ class Px4Stack:
             return ap.set_mode(t_s, FlightMode.HOLD)
         if main == MAIN_AUTO and sub == SUB_LAND:
             return ap.land(t_s)
+        if main == MAIN_AUTO and sub == SUB_PRECLAND:
+            return ap.precision_land(t_s)
         if main == MAIN_AUTO and sub == SUB_TAKEOFF:
             return ap.takeoff(t_s, p.params.value("MIS_TAKEOFF_ALT"))
         name = _MAIN_NAMES.get(main, str(main))
@@ -250,6 +278,21 @@ class Px4Stack:
 
     def accepts_targets(self, ap: Autopilot) -> bool:
         return True
+
+    def land(self, p: PersonaContext, t_s: float) -> int:
+        return p.ap.land(t_s)  # NAV_LAND is AUTO.LAND: PX4's commander ignores p2 here
+
+    def landing_target(self, p: PersonaContext, t_s: float, msg: Message) -> None:
+        """PX4 takes position_valid targets in LOCAL_NED only (docs/mavlink.md)."""
+        if not msg.position_valid:
+            return  # angles alone feed PX4's IR-LOCK estimator, which simbridge does not run
+        if msg.frame != M.MAV_FRAME_LOCAL_NED:
+            p.say(t_s, Severity.CRITICAL, f"landing target: coordinate frame {msg.frame} "
+                  "unsupported")
+            return
+        xyz = (float(msg.x), float(msg.y), float(msg.z))
+        if all(map(math.isfinite, xyz)):
+            self._precland.targets.observe(t_s, xyz)
 
     def after_bad_target(self, p: PersonaContext, t_s: float) -> None:
         return None

@@ -11,6 +11,7 @@ from typing import Protocol
 
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, Severity
+from simbridge.autopilot.precland import PrecisionLanding
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.messages import Message, Reply
 from simbridge.mavlink.params import ParamEncoding, ParamTable
@@ -64,6 +65,9 @@ class FlightStack(Protocol):
     velocity_per_axis: bool  # its type_mask's velocity bits read one by one (PX4), or all three
     # or none (ArduPilot) (simbridge.mavlink.position_target)
 
+    def make_precland(self, ap: Autopilot) -> PrecisionLanding:
+        """The stack's precision landing (built once, before the parameters that tune it)."""
+
     def make_params(self, ap: Autopilot, sysid: int) -> ParamTable:
         """The parameter table (built once, with the persona)."""
 
@@ -96,6 +100,12 @@ class FlightStack(Protocol):
 
     def pilot_switch(self, p: PersonaContext, t_s: float, name: str) -> int:
         """A pilot flips the mode switch to ``name`` (one of :meth:`pilot_modes`): the result."""
+
+    def land(self, p: PersonaContext, t_s: float) -> int:
+        """NAV_LAND (and the land mode): the MAV_RESULT."""
+
+    def landing_target(self, p: PersonaContext, t_s: float, msg: Message) -> None:
+        """A LANDING_TARGET, for the precision landing (docs/mavlink.md)."""
 
     def asks_to_land(self, c: CommandArgs) -> bool:
         """Whether a DO_SET_MODE asks for the stack's land mode."""
