@@ -21,6 +21,8 @@ MAVSDK 4 (the ``mavsdk`` package) is a ctypes binding over the bundled ``libcmav
 * Telemetry: position_velocity_ned (LOCAL_POSITION_NED), attitude_euler (ATTITUDE), landed
   state (EXTENDED_SYS_STATE), armed and flight mode (HEARTBEAT), home (HOME_POSITION),
   status_text (STATUSTEXT), each stored with its arrival time by MAVSDK's callback thread.
+* Precision landing (``--precision-landing``): LANDING_TARGET, and PX4's AUTO.PRECLAND, through
+  MavlinkDirect, as no plugin sends them (:mod:`companion.adapters.mavsdk_precland`).
 * Camera discovery: MavlinkDirect sends REQUEST_MESSAGE 269 (then legacy 2504) to compids
   100..105 and reads the ``uri`` of the VIDEO_STREAM_INFORMATION replies.
 """
@@ -34,11 +36,13 @@ import threading
 import time
 from typing import Any
 
+from companion.adapters import mavsdk_precland as precland
 from companion.adapters.connection import (
     ConnectionStringError,
     openable_connection,
     parse_connection,
 )
+from companion.adapters.landing_target import landing_target
 from companion.adapters.vehicle_link import (
     CAMERA_COMPIDS,
     AutopilotKind,
@@ -55,7 +59,7 @@ from companion.adapters.vehicle_link import (
 )
 from companion.adapters.vehicle_state import LANDED_ON_GROUND, VehicleState
 from companion.clock import Clock, WallClock
-from companion.core.types import Setpoint
+from companion.core.types import Setpoint, Telemetry
 
 log = logging.getLogger(__name__)
 
@@ -90,6 +94,7 @@ class MavsdkLink(VehicleLink):
         self._action: Any = None
         self._offboard: Any = None
         self._telemetry: Any = None
+        self._direct: Any = None  # MavlinkDirect, for what no plugin sends (LANDING_TARGET)
         self._kind: AutopilotKind | None = None
         self._vehicle = VehicleState()
         self._armed = False
@@ -253,6 +258,32 @@ class MavsdkLink(VehicleLink):
         self._do("land", self._action.land)
         log.info("landing")
 
+    def precision_land(self) -> None:
+        if self._kind is AutopilotKind.ARDUPILOT:
+            from mavsdk.plugins.param import Param
+
+            precland.check_ardupilot_plnd(Param(self._system))
+            self._do("land (precision landing)", self._action.land)
+        else:
+            precland.px4_precision_land(self._mavlink_direct(), self._sysid())
+        log.info("precision landing")
+
+    def send_landing_target(self, marker_ne: tuple[float, float], telemetry: Telemetry) -> None:
+        target = landing_target(self._kind or AutopilotKind.PX4, marker_ne, telemetry,
+                                int(self._clock.now() * 1e6))
+        if target.is_finite() and self._system is not None:
+            precland.send_landing_target(self._mavlink_direct(), self._sysid(), target)
+
+    def _mavlink_direct(self) -> Any:
+        if self._direct is None:
+            from mavsdk.plugins.mavlink_direct import MavlinkDirect
+
+            self._direct = MavlinkDirect(self._system)
+        return self._direct
+
+    def _sysid(self) -> int:
+        return int(self._system.get_system_id())
+
     def hold(self) -> None:
         self._do("hold", self._action.hold)
 
@@ -330,7 +361,7 @@ class MavsdkLink(VehicleLink):
 
     def close(self) -> None:
         sdk, self._sdk, self._system = self._sdk, None, None
-        self._action = self._offboard = self._telemetry = None
+        self._action = self._offboard = self._telemetry = self._direct = None
         if sdk is not None:
             try:
                 sdk.destroy()

@@ -45,6 +45,7 @@ import math
 import time
 from collections.abc import Callable
 
+from companion.adapters import pymavlink_precland as precland
 from companion.adapters.mavlink_names import PX4_AUTO, command_name, result_name
 from companion.adapters.pymavlink_camera import stream_uris
 from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection
@@ -61,7 +62,7 @@ from companion.adapters.vehicle_link import (
 )
 from companion.adapters.vehicle_state import NO_HOME
 from companion.clock import Clock, WallClock
-from companion.core.types import Setpoint
+from companion.core.types import Setpoint, Telemetry
 
 log = logging.getLogger(__name__)
 
@@ -320,6 +321,19 @@ class PymavlinkLink(VehicleLink):
             log.warning("%s; trying mode AUTO.LAND", exc)
             self._set_mode(PX4_AUTO, _PX4_SUB_LAND, what="AUTO.LAND")
         log.info("landing")
+
+    def precision_land(self) -> None:
+        mavlink, params = self._mavlink, self.params
+        if mavlink.kind is AutopilotKind.ARDUPILOT:
+            precland.check_ardupilot_plnd(mavlink, params.command_retries + 1,
+                                          params.ack_timeout_s)
+            self._set_mode(_AP_LAND, what="LAND (precision landing)")
+        else:
+            self._set_mode(PX4_AUTO, precland.PX4_SUB_PRECLAND, what="AUTO.PRECLAND")
+
+    def send_landing_target(self, marker_ne: tuple[float, float], telemetry: Telemetry) -> None:
+        usec = int((self._clock.now() - self._t0) * 1e6)
+        precland.send_landing_target(self._mavlink, marker_ne, telemetry, usec)
 
     def hold(self) -> None:
         if self._mavlink.kind is AutopilotKind.ARDUPILOT:

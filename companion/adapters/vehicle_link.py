@@ -138,6 +138,16 @@ class VehicleLink(ABC):
     def land(self) -> None:
         """Land where the vehicle is (the autopilot's own landing)."""
 
+    def precision_land(self) -> None:
+        """Hand the descent to the autopilot's precision landing (PX4 AUTO.PRECLAND; ArduPilot
+        LAND with PLND_ENABLED 1, PLND_TYPE 1): :class:`CommandRefused` when it will not."""
+        raise CommandRefused("precision landing", "not supported by this link")
+
+    def send_landing_target(self, marker_ne: tuple[float, float], telemetry: Telemetry) -> None:
+        """Send the marker's floor position (north, east, m) as LANDING_TARGET, in the
+        autopilot's form (:mod:`companion.adapters.landing_target`). Never blocks."""
+        raise LinkError("LANDING_TARGET is not supported by this link")
+
     @abstractmethod
     def hold(self) -> None:
         """Hold position under the autopilot's own control (PX4 AUTO.LOITER, ArduPilot LOITER)."""

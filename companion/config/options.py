@@ -50,6 +50,7 @@ class Shorthand:
     type: Callable[[str], Any] = str
     choices: tuple[str, ...] | None = None
     convert: Callable[[Any], Any] | None = None  # the option's value to the key's
+    switch: bool = False  # a flag without a value: sets the key to true
 
 
 SHORTHANDS = (
@@ -75,6 +76,11 @@ SHORTHANDS = (
               "land and give up after this long in the air", _positive),
     Shorthand("--connect-timeout", "runtime.connect_timeout_s", "S",
               "wait this long for the autopilot's heartbeat", _positive),
+    Shorthand("--precision-landing", "runtime.precision_landing", None,
+              "once the marker is found, send LANDING_TARGET and hand the descent to the "
+              "autopilot's precision landing (PX4 AUTO.PRECLAND; ArduPilot LAND with "
+              "PLND_ENABLED 1, PLND_TYPE 1); the companion's own landing otherwise",
+              switch=True),
 )
 
 
@@ -100,8 +106,12 @@ def add_shorthand_arguments(p: argparse.ArgumentParser) -> None:
     for s in SHORTHANDS:
         default = (f"unset: follows {FOLLOWS[s.key]}" if s.key in FOLLOWS
                    else f"default {value_at(defaults, s.key)}")
-        p.add_argument(s.flag, type=s.type, choices=s.choices, metavar=s.metavar,
-                       help=f"{s.help} [{s.key}; {default}]")
+        if s.switch:
+            p.add_argument(s.flag, action="store_true", default=None,
+                           help=f"{s.help} [{s.key}; {default}]")
+        else:
+            p.add_argument(s.flag, type=s.type, choices=s.choices, metavar=s.metavar,
+                           help=f"{s.help} [{s.key}; {default}]")
 
 
 def shorthand_assignments(args: argparse.Namespace) -> list[Assignment]:

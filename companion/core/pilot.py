@@ -64,6 +64,12 @@ class CorePilot(Protocol):
         """Where to hold now: the last admitted position, inside the fence (None: none yet)."""
         ...
 
+    @property
+    def marker_ne(self) -> tuple[float, float] | None:
+        """The marker's floor position (north, east, m) in the newest frame, from the tracker's
+        floor geometry; None without a tracker or with no marker in that frame."""
+        ...
+
 
 class Pilot:
     """IPS + path planner + mission state machine for one flight."""
@@ -190,6 +196,10 @@ class Pilot:
     @property
     def frames_stopped(self) -> bool:
         return self.mission.frames_stopped
+
+    @property
+    def marker_ne(self) -> tuple[float, float] | None:
+        return self._marker_ne
 
     def hold_setpoint(self) -> Setpoint | None:
         tel = self._telemetry

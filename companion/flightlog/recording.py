@@ -70,6 +70,10 @@ class RecordingPilot:
     def hold_setpoint(self) -> Setpoint | None:
         return self.pilot.hold_setpoint()
 
+    @property
+    def marker_ne(self) -> tuple[float, float] | None:
+        return self.pilot.marker_ne
+
     def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult:
         if not _recordable(frame_rgb):  # the IPS rejects it before any state changes
             return self.pilot.on_frame(t_s, frame_rgb)

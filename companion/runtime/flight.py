@@ -10,6 +10,7 @@ from companion.adapters.vehicle_link import CommandRefused, LinkError, LinkLost,
 from companion.core.types import Decision, MissionState, Telemetry
 from companion.runtime.context import FlightContext
 from companion.runtime.outcome import ExitCode, Outcome
+from companion.runtime.precision import PrecisionLanding
 
 log = logging.getLogger(__name__)
 
@@ -57,6 +58,8 @@ class Flight:
         self.last_tick_s: float | None = None
         self.grace_until_s = -1.0  # after a stall of this process: let the link catch up
         self.stale_since_s: float | None = None  # position telemetry late since (clock s)
+        self.precision = PrecisionLanding(self.link, self.pilot, self.runtime,
+                                          self.params.algorithm)
 
     def fly(self) -> Outcome:
         """Tick every planner period, and at once when a frame arrives (off the schedule)."""
@@ -144,12 +147,23 @@ class Flight:
             log.info("mission %s -> %s%s", self.status.state.name if self.status.state else "-",
                      decision.state.name, f" ({decision.reason})" if decision.reason else "")
             self.status.state = decision.state
+        if new_frame_s is not None:
+            self.precision.on_frame(tel)
+        drift = self.precision.drifted(tel)
+        if drift is not None:
+            return self._stop_drift(drift)
         if self.phase is _Phase.LANDING:
             return self._landing(now, tel)
         if self.phase is _Phase.OFFBOARD and not self.link.in_offboard():
             return self._left_offboard()
         if decision.land:
-            return self._land(now, *self._why_landing(decision))
+            code, message = self._why_landing(decision)
+            if self.phase is _Phase.OFFBOARD and self.precision.hand_over(decision):
+                self.streamer.stop()
+                self.landing_for = (code, f"{message} (the autopilot's precision landing)")
+                self._enter(_Phase.LANDING, now)
+                return None
+            return self._land(now, code, message)
         if now - self.takeoff_s > self.runtime.max_time_s:
             return self._trouble(now, ExitCode.TIMEOUT,
                                  f"mission took longer than {self.runtime.max_time_s:.0f} s")
@@ -265,6 +279,17 @@ class Flight:
         if self.phase is not _Phase.LANDING:
             self._enter(_Phase.LANDING, now)
         return None
+
+    def _stop_drift(self, why: str) -> Outcome:
+        """The autopilot's precision landing drifted off the marker: stop it in its hold."""
+        log.error("%s: holding", why)
+        try:
+            self.link.hold()
+            then = f"the vehicle is left holding in {self.link.flight_mode}"
+        except LinkError as exc:
+            then = f"hold refused ({exc}): the autopilot's landing goes on"
+        return self._outcome(ExitCode.SAFETY, f"{why}; {then}; handed to the autopilot: land "
+                             "it from the ground station")
 
     def _land_given_up(self, exc: CommandRefused) -> Outcome:
         """Landing refused for ``land_refused_give_up_s``: leave the vehicle holding under the

@@ -26,6 +26,9 @@ class RuntimeParams:
     disarm_after_landed_s: float = 1.0  # on the ground this long: disarm (ArduPilot waits 10 s)
     max_time_s: float = 300.0  # take-off to landing; ours
     on_interrupt: str = "land"  # Ctrl-C: "land" or "hold"
+    precision_landing: bool = False  # once the marker is found, send LANDING_TARGET and hand
+    # the descent to the autopilot's precision landing (docs/mavlink.md, "Precision landing")
+    precision_drift_m: float = 0.3  # ... farther than this from the marker: take it back (ours)
 
     def __post_init__(self) -> None:
         if not 0.3 <= self.takeoff_altitude_m <= 10.0:
@@ -36,7 +39,7 @@ class RuntimeParams:
             raise ValueError(f"on_interrupt must be 'land' or 'hold', not {self.on_interrupt!r}")
         if min(self.connect_timeout_s, self.ready_timeout_s, self.camera_timeout_s,
                self.takeoff_timeout_s, self.telemetry_timeout_s, self.land_timeout_s,
-               self.land_refused_give_up_s, self.max_time_s) <= 0:
+               self.land_refused_give_up_s, self.max_time_s, self.precision_drift_m) <= 0:
             raise ValueError("timeouts must be > 0")
         if self.telemetry_lost_s < self.telemetry_timeout_s:
             raise ValueError("telemetry_lost_s must be >= telemetry_timeout_s")

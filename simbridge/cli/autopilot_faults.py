@@ -42,8 +42,9 @@ def add_autopilot_fault_arguments(parser: argparse.ArgumentParser) -> None:
                    "takeoff: NAV_TAKEOFF; land: NAV_LAND or a switch to the land mode; mode: "
                    "every DO_SET_MODE%(default).0s")
     g.add_argument("--drop-landing-target-after", metavar="N", type=int, default=None,
-                   help="the autopilot hears the first N LANDING_TARGET messages and no more "
-                   "(targets that stop mid-descent)%(default).0s")
+                   help="in a precision landing the autopilot hears the first N LANDING_TARGET "
+                   "messages and no more (targets that stop mid-descent; 0: none after the "
+                   "landing began)%(default).0s")
     g.add_argument("--ignore-command", metavar="NAME", action="append", default=[],
                    choices=COMMAND_NAMES,
                    help="never answer this command (names as --refuse-command); "

@@ -92,18 +92,21 @@ class FaultInjection:
         self.schedule = FaultSchedule(tuple(faults))
         self.commands = commands
         self.rebooted = False  # a reboot began since the persona last asked
-        self.landing_targets_kept: int | None = None  # LANDING_TARGETs heard before the rest
-        # are dropped (simbridge serve --drop-landing-target-after); None: all heard
+        self.landing_targets_kept: int | None = None  # LANDING_TARGETs heard in a precision
+        # landing before the rest are dropped (serve --drop-landing-target-after); None: all
         self.landing_targets = 0
 
-    def keeps_landing_target(self) -> bool:
-        """Count a LANDING_TARGET; whether the autopilot hears it."""
-        self.landing_targets += 1
+    def keeps_landing_target(self, precision_landing: bool) -> bool:
+        """Count a LANDING_TARGET that came during a precision landing; whether the autopilot
+        hears it (those before the landing always are)."""
         kept = self.landing_targets_kept
-        if kept is not None and self.landing_targets == kept + 1:
-            log.warning("LANDING_TARGET dropped from the %d-th on (--drop-landing-target-after)",
-                        kept + 1)
-        return kept is None or self.landing_targets <= kept
+        if kept is None or not precision_landing:
+            return True
+        self.landing_targets += 1
+        if self.landing_targets == kept + 1:
+            log.warning("LANDING_TARGET dropped from the %d-th of the precision landing on "
+                        "(--drop-landing-target-after)", kept + 1)
+        return self.landing_targets <= kept
 
     def step(self, p: PersonaContext, stack: FlightStack, t_s: float) -> None:
         """Start the faults due at ``t_s``."""

@@ -24,7 +24,7 @@ from collections.abc import Callable
 from pymavlink.dialects.v20 import all as mavlink2
 
 from simbridge.autopilot.autopilot import Autopilot
-from simbridge.autopilot.modes import CommandResult, Severity
+from simbridge.autopilot.modes import CommandResult, FlightMode, Severity
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.mavlink import messages
 from simbridge.mavlink.fault_injection import IGNORE, FaultInjection
@@ -177,7 +177,8 @@ class Persona:
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
             self._on_set_position_target(t_s, msg)
         elif kind == "LANDING_TARGET":
-            if self.faults.keeps_landing_target():
+            landing = self.ap.precision and self.ap.mode is FlightMode.LAND
+            if self.faults.keeps_landing_target(landing):
                 self.stack.landing_target(self, t_s, msg)
         elif kind == "SET_MODE":
             self.stack.set_mode_message(self, t_s, msg, reply)

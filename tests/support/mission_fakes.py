@@ -210,6 +210,7 @@ class ScriptedPilot:
         self.follow_s, self.end, self.reason = follow_s, end, reason
         self.safety_fault = safety_fault
         self.frames_stopped = False
+        self.marker_ne: tuple[float, float] | None = None
         self.hold = Setpoint(0.0, 0.0, -1.1, 0.0)
         self._since = 0.0
         self._frames = 0
