@@ -38,6 +38,13 @@ def test_the_autopilots_precision_landing_lands_on_the_marker(procs: Processes, 
     sim, metrics, log, code = _fly(procs, persona, driver)
     assert code == 0, f"{log}\n{sim.log()}"
     assert "descent handed to the autopilot's precision landing" in log
+    text = sim.log_path.read_text()  # the autopilot landed on the targets, none lost before
+    down = text.index("Landing detected")
+    if persona == "ardupilot":
+        lost = text.find("PrecLand: Target Lost")
+        assert "PrecLand: Target Found" in text[:down] and (lost == -1 or lost > down), text
+    else:
+        assert "Lost landing target" not in text and "Climbing to search" not in text, text
     print(f"precision landing {persona}/{driver}: landing error {metrics['landing_error_m']} m")
     assert metrics["landing_error_m"] < 0.02, metrics  # type: ignore[operator]
 

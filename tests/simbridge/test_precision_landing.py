@@ -9,6 +9,10 @@ import math
 import pytest
 from pymavlink.dialects.v20 import all as mav
 
+from companion.adapters.landing_target import landing_target
+from companion.adapters.vehicle_link import AutopilotKind
+from companion.core.tracking import rotation_body_to_ned
+from companion.core.types import Telemetry
 from simbridge.autopilot.modes import LandedState
 from tests.support.persona_sim import Sim
 
@@ -38,17 +42,16 @@ def _hovering(persona: str, *params: tuple[str, float]) -> Sim:
 
 
 def _target_message(sim: Sim, persona: str) -> mav.MAVLink_message:
-    """The target as the companion sends it: PX4 LOCAL_NED position, ArduPilot BODY_FRD angles."""
-    if persona == "px4":
-        return mav.MAVLink_landing_target_message(0, 0, mav.MAV_FRAME_LOCAL_NED, 0, 0, 0, 0, 0,
-                                                  *TARGET, [1, 0, 0, 0], 2, 1)
+    """The target as the companion sends it (PX4: LOCAL_NED position; ArduPilot: BODY_FRD
+    angles and distance), from the vehicle's own telemetry."""
     tel = sim.ap.telemetry()
-    rel = [t - p for t, p in zip(TARGET, tel.position_ned_m, strict=True)]
-    r = tel.rotation_body_to_ned  # rows N, E, D: its transpose turns NED into body FRD
-    fwd, right, down = (sum(r[i][j] * rel[i] for i in range(3)) for j in range(3))
+    seen_from = Telemetry(tel.position_ned_m, tel.velocity_ned_m_s, tel.yaw_rad, False,
+                          tel.roll_rad, tel.pitch_rad)
+    kind = AutopilotKind.PX4 if persona == "px4" else AutopilotKind.ARDUPILOT
+    t = landing_target(kind, TARGET[:2], seen_from, 0)
     return mav.MAVLink_landing_target_message(
-        0, 0, mav.MAV_FRAME_BODY_FRD, math.atan2(right, down), math.atan2(-fwd, down),
-        math.sqrt(fwd * fwd + right * right + down * down), 0, 0)
+        t.time_usec, 0, t.frame, t.angle_x_rad, t.angle_y_rad, t.distance_m, 0, 0, t.x_m,
+        t.y_m, t.z_m, [1, 0, 0, 0], 2, t.position_valid)
 
 
 def _land_with_targets(sim: Sim, persona: str, seconds: float, until: int | None = None) -> None:
@@ -159,3 +162,16 @@ def test_persona_parameters_reject_out_of_range_values() -> None:
         sim.persona.params.set_value("PLD_BTOUT", -1)
     with pytest.raises(ValueError, match="fixed"):
         sim.persona.params.set_value("RTL_PLD_MD", 1)
+
+
+def test_the_ardupilot_angles_point_from_a_tilted_vehicle_at_the_marker() -> None:
+    """ArduPilot rebuilds the line of sight as (-tan(angle_y), tan(angle_x), 1) in body FRD
+    (AC_PrecLand_MAVLink); at the given distance it must end on the marker."""
+    tel = Telemetry((1.0, 2.0, -1.2), (0.0, 0.0, 0.0), 0.7, False, roll_rad=0.1,
+                    pitch_rad=-0.15)
+    t = landing_target(AutopilotKind.ARDUPILOT, (1.3, 1.8), tel, 0)
+    los = (-math.tan(t.angle_y_rad), math.tan(t.angle_x_rad), 1.0)
+    scale = t.distance_m / math.sqrt(sum(v * v for v in los))
+    ned = rotation_body_to_ned(0.1, -0.15, 0.7) @ [v * scale for v in los]
+    assert (t.frame, t.position_valid) == (mav.MAV_FRAME_BODY_FRD, 0)
+    assert ned + tel.position_ned_m == pytest.approx([1.3, 1.8, 0.0], abs=1e-9)
