@@ -77,6 +77,9 @@ def add_fly_arguments(p: argparse.ArgumentParser) -> None:
                         "`companion replay DIR`) to DIR (default: flight-YYYYmmdd-HHMMSS in "
                         "the current directory; a sweep writes one sub-folder per alpha)")
     p.add_argument("--no-log", action="store_true", help="do not write a flight log")
+    p.add_argument("--precision-landing", action="store_true",
+                   help="send the marker as landing targets and hand the descent to the PX4 "
+                   "autopilot's precision landing, as companion run --precision-landing does")
 
 
 def run_fly(args: argparse.Namespace) -> int:
@@ -88,7 +91,8 @@ def run_fly(args: argparse.Namespace) -> int:
         sim = under(LockstepParams(controller=args.controller,
                                    camera=CameraParams(rate_hz=args.camera_rate),
                                    floor=chosen_floor(args),
-                                   max_time_s=args.max_time, seed=args.seed), args.condition)
+                                   max_time_s=args.max_time, seed=args.seed,
+                                   precision_landing=args.precision_landing), args.condition)
         rows: list[tuple[str, Metrics]] = []
         for alpha in alphas:
             log_dir = log_root / f"alpha-{alpha}" if log_root and len(alphas) > 1 else log_root

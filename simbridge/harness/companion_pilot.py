@@ -45,7 +45,8 @@ class CompanionPilot:
         off_marker = state is _SAFE_LANDING or (
             state is _LANDED and d.reason is not None
         )
-        # position, yaw, land, state, following, failure, velocity
+        # position, yaw, land, state, following, failure, velocity, marker
         return PilotOutput((sp.north_m, sp.east_m, sp.down_m), sp.yaw_rad, d.land,
                            _STATE_NAMES[state], state is MissionState.FOLLOWING,
-                           d.reason if off_marker else None, sp.velocity_ned_m_s)
+                           d.reason if off_marker else None, sp.velocity_ned_m_s,
+                           self.core.marker_ne)

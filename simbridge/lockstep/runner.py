@@ -25,6 +25,7 @@ from numpy.typing import NDArray
 from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import FlightMode, LandedState
 from simbridge.autopilot.physics_rate import CaptureSteps
+from simbridge.autopilot.precland_px4 import Px4PrecisionLanding
 from simbridge.autopilot.rules import AutopilotError, AutopilotRules
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.lockstep.metrics import FlightRecord
@@ -54,6 +55,7 @@ class PilotOutput(NamedTuple):
     following: bool  # path error is sampled while this is true
     failure: str | None = None  # set when the pilot lands off the marker or gives up
     velocity_ned_m_s: tuple[float, float, float] | None = None  # the setpoint's feed-forward
+    marker_ne: tuple[float, float] | None = None  # the marker on the floor, newest frame
 
 
 class Pilot(Protocol):
@@ -75,6 +77,8 @@ class LockstepParams:
     takeoff_altitude_m: float = 1.1  # z_H of the authors' model (camera 1 m above the floor)
     max_time_s: float = 180.0  # give up after this much simulated time
     seed: int = 0
+    precision_landing: bool = False  # the marker as landing targets, the descent to PX4's
+    # precision landing (docs/mavlink.md, "Precision landing")
 
     def __post_init__(self) -> None:
         if self.max_time_s <= 0:
@@ -93,6 +97,9 @@ def fly(track: Track, pilot: Pilot, params: LockstepParams = LockstepParams()) -
     wall0 = time.perf_counter()
     rules = AutopilotRules.px4()
     ap = Autopilot(rules=rules, controller=params.controller, seed=params.seed)
+    if params.precision_landing:
+        ap.precland = Px4PrecisionLanding(ap.home_ned_m[2])
+    targeted = 0  # frames whose marker went to the precision landing
     dt = ap.dt_s
     pp_steps = _planner_steps(ap, params.planner_period_s)
     captures = CaptureSteps(params.camera.rate_hz, ap.physics_rate_hz)
@@ -137,9 +144,14 @@ def fly(track: Track, pilot: Pilot, params: LockstepParams = LockstepParams()) -
             out = pilot.step(t, tel)
             pilot_failure = out.failure or pilot_failure
             sp = n, e, d = out.position_ned_m
+            if ap.precland is not None and out.marker_ne is not None and frames > targeted:
+                ap.precland.targets.observe(t, (*out.marker_ne, 0.0))  # on the floor
+                targeted = frames
             if out.land:
                 if not land_sent:
-                    ap.land(t)
+                    precise = (ap.precland is not None and out.state == "LANDING"
+                               and ap.precland.targets.count > 0)
+                    ap.precision_land(t) if precise else ap.land(t)
                     land_sent = True
             else:
                 ap.set_position_target(t, n, e, d, out.yaw_rad, out.velocity_ned_m_s)

@@ -14,6 +14,10 @@ from companion.adapters.vehicle_link import AutopilotKind
 from companion.core.tracking import rotation_body_to_ned
 from companion.core.types import Telemetry
 from simbridge.autopilot.modes import LandedState
+from simbridge.harness.flights import fly_preset
+from simbridge.lockstep.metrics import compute_metrics
+from simbridge.lockstep.runner import LockstepParams
+from simbridge.world.track import builtin_track
 from tests.support.persona_sim import Sim
 
 TARGET = (0.30, -0.20, 0.0)  # NED, m: 36 cm from where the vehicle hovers
@@ -175,3 +179,15 @@ def test_the_ardupilot_angles_point_from_a_tilted_vehicle_at_the_marker() -> Non
     ned = rotation_body_to_ned(0.1, -0.15, 0.7) @ [v * scale for v in los]
     assert (t.frame, t.position_valid) == (mav.MAV_FRAME_BODY_FRD, 0)
     assert ned + tel.position_ned_m == pytest.approx([1.3, 1.8, 0.0], abs=1e-9)
+
+
+def test_a_lockstep_flight_hands_its_descent_to_the_precision_landing() -> None:
+    """``simbridge fly --precision-landing``: the same hand-over on simulated time; PX4 holds
+    2 s over the target before it descends, so the landing takes that much longer."""
+    track = builtin_track()
+    own = compute_metrics(fly_preset(track, LockstepParams(), "redline"))
+    precise = compute_metrics(fly_preset(track, LockstepParams(precision_landing=True),
+                                         "redline"))
+    assert precise.success and precise.landing_error_m < 0.02
+    grew = precise.time_in_state_s["LANDING"] - own.time_in_state_s["LANDING"]
+    assert grew == pytest.approx(2.0, abs=0.3)
