@@ -77,9 +77,9 @@ SHORTHANDS = (
     Shorthand("--connect-timeout", "runtime.connect_timeout_s", "S",
               "wait this long for the autopilot's heartbeat", _positive),
     Shorthand("--precision-landing", "runtime.precision_landing", None,
-              "once the marker is found, send LANDING_TARGET and hand the descent to the "
-              "autopilot's precision landing (PX4 AUTO.PRECLAND; ArduPilot LAND with "
-              "PLND_ENABLED 1, PLND_TYPE 1); the companion's own landing otherwise",
+              "send the marker as LANDING_TARGET once found and, centred over it, hand the "
+              "descent to the autopilot's precision landing (PX4 AUTO.PRECLAND; ArduPilot LAND "
+              "with PLND_ENABLED 1, PLND_TYPE 1); the companion's own landing otherwise",
               switch=True),
 )
 

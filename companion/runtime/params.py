@@ -26,9 +26,10 @@ class RuntimeParams:
     disarm_after_landed_s: float = 1.0  # on the ground this long: disarm (ArduPilot waits 10 s)
     max_time_s: float = 300.0  # take-off to landing; ours
     on_interrupt: str = "land"  # Ctrl-C: "land" or "hold"
-    precision_landing: bool = False  # once the marker is found, send LANDING_TARGET and hand
-    # the descent to the autopilot's precision landing (docs/mavlink.md, "Precision landing")
-    precision_drift_m: float = 0.3  # ... farther than this from the marker: take it back (ours)
+    precision_landing: bool = False  # the marker as LANDING_TARGET once found; centred, the
+    # descent to the autopilot's precision landing (docs/mavlink.md, "Precision landing")
+    precision_drift_m: float = 0.3  # ... farther than this from the marker: the autopilot's
+    # hold stops it (ours)
 
     def __post_init__(self) -> None:
         if not 0.3 <= self.takeoff_altitude_m <= 10.0:

@@ -53,6 +53,7 @@ class OneDecision:
 
     state = MissionState.FOLLOWING
     safety_fault = None
+    marker_ne = None
 
     def __init__(self, setpoint: Setpoint) -> None:
         self.setpoint = setpoint
