@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.support.flights import Processes, Sim
+from tests.support.flights import Processes, Sim, assert_landed_on_marker
 
 DEFAULT_TRACK = Path("mathworks_default")
 PLND = ("--param", "PLND_ENABLED=1", "--param", "PLND_TYPE=1")
@@ -74,3 +74,16 @@ def test_ardupilot_targets_stopping_mid_descent_land_without_them(procs: Process
     assert "PrecLand: Target Lost" in text
     assert text.index("PrecLand: Target Lost") < text.index("Landing detected")
     assert code == 0 and metrics["success"] is True, f"{log}\n{sim.log()}"
+
+
+@pytest.mark.realtime
+@pytest.mark.parametrize("driver", ["pymavlink", "mavsdk"])
+def test_ardupilot_without_plnd_set_is_landed_by_the_companion(procs: Processes,
+                                                               driver: str) -> None:
+    """PLND_ENABLED 0 (ArduPilot's default): the companion reads it, says so, lands itself."""
+    sim = procs.start_sim(procs.track(), "ardupilot")
+    run = procs.run_companion("--connect", sim.connect, "--driver", driver, "--no-log",
+                              "--precision-landing", "--max-time", "90", timeout_s=120)
+    assert_landed_on_marker(run, sim)
+    assert "PLND_ENABLED is 0, not 1" in run.log() and "the companion lands itself" in run.log()
+    assert "precision landing" not in run.stdout
