@@ -31,6 +31,7 @@ from companion.config.options import (
     config_from_args,
 )
 from companion.core.params import DEFAULT_PRESET
+from companion.view.views import add_view_arguments
 from redline_mavlink.hosts import listens_everywhere, wildcard_warning
 from redline_mavlink.signing import KEY_ENV, signing_key_arg
 
@@ -93,6 +94,7 @@ def add_run_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--summary-json", type=Path, metavar="PATH",
                    help="also write the outcome (exit code, touch-down, stream statistics) "
                         "as JSON to PATH")
+    add_view_arguments(p)
 
 
 def build_parser() -> argparse.ArgumentParser:
@@ -150,6 +152,7 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     from companion.runtime.context import FrameSourceLike
     from companion.runtime.mission import Mission
     from companion.runtime.outcome import ExitCode
+    from companion.view.views import ViewError, open_live_views
 
     try:
         config, preset = config_from_args(args)
@@ -175,6 +178,17 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
     except FlightLogError as exc:
         print(f"companion: error: {exc}", file=sys.stderr)
         return int(ExitCode.USAGE)
+    try:
+        views = open_live_views(args.view, args.foxglove)
+    except ViewError as exc:
+        if recorder is not None:
+            recorder.close()
+        if tlog is not None:
+            tlog.close()
+        print(f"companion: error: {exc}", file=sys.stderr)
+        return int(ExitCode.USAGE)
+    for url in views.urls if views else ():
+        print(f"live: {url}", flush=True)
     if listens_everywhere(connect.replace("://", ":")):
         logging.getLogger("companion").warning("%s", wildcard_warning(f"link.connect {connect}"))
     link = _make_link(config, clock, tlog, args.signing_key)
@@ -184,7 +198,8 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
                            discovery_timeout_s=runtime.camera_timeout_s,
                            first_frame_timeout_s=runtime.camera_timeout_s)
 
-    mission = Mission(link, camera, params, runtime, clock, flight_log=recorder)
+    mission = Mission(link, camera, params, runtime, clock, flight_log=recorder,
+                      live=views.feed if views else None)
 
     def on_signal(signum: int, _frame: FrameType | None) -> None:
         name = signal.Signals(signum).name
@@ -201,6 +216,8 @@ def _run(args: argparse.Namespace, parser: argparse.ArgumentParser) -> int:
             signal.signal(s, handler)
         if tlog is not None:
             tlog.close()
+        if views is not None:
+            views.close()
     if recorder is not None:
         recorder.close(outcome.to_json())
     print(outcome.summary_line(), flush=True)

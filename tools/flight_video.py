@@ -26,7 +26,7 @@ from companion.core.ips import IpsResult
 from companion.core.types import Decision
 from companion.flightlog import FlightLog, FlightLogError, FrameCall, read_flight_log
 from companion.replay import first_difference, replay_calls
-from companion.view.overlay import draw_overlay
+from companion.view.overlay import camera_and_mask
 
 from .report import Failure, report
 
@@ -79,12 +79,7 @@ def _status(a: Annotated) -> list[str]:
 
 def compose(a: Annotated, scale: int) -> U8:
     """The annotated BGR video frame: camera | mask, status bar below."""
-    rgb = a.call.rgb()
-    h, w = rgb.shape[:2]
-    size = (w * scale, h * scale)
-    cam = cv2.cvtColor(draw_overlay(rgb, a.ips, scale), cv2.COLOR_RGB2BGR)
-    mask_panel = cv2.cvtColor(draw_overlay(np.zeros_like(rgb), a.ips, scale), cv2.COLOR_RGB2BGR)
-    panel = np.concatenate([cam, np.full((size[1], 4, 3), 40, np.uint8), mask_panel], axis=1)
+    panel = cv2.cvtColor(camera_and_mask(a.call.rgb(), a.ips, scale), cv2.COLOR_RGB2BGR)
     bar = np.full((BAR_PX, panel.shape[1], 3), 24, np.uint8)
     for i, text in enumerate(_status(a)):
         cv2.putText(bar, text, (8, 22 + 24 * i), cv2.FONT_HERSHEY_SIMPLEX, 0.55, WHITE, 1,

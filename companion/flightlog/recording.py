@@ -10,6 +10,7 @@ import subprocess
 import time
 from collections.abc import Callable
 from pathlib import Path
+from typing import Protocol
 
 import cv2
 import numpy as np
@@ -102,10 +103,18 @@ def _recordable(frame: object) -> bool:
 _LEVELS = ((logging.CRITICAL, 5), (logging.ERROR, 4), (logging.WARNING, 3), (logging.INFO, 2))
 
 
-class RecorderLogHandler(logging.Handler):
-    """Copies log records into the flight log's ``/log`` topic (foxglove.Log)."""
+class LogLineSink(Protocol):
+    """Where log lines go: a :class:`FlightRecorder`, or a live view publishing them."""
 
-    def __init__(self, recorder: FlightRecorder, level: int = logging.INFO) -> None:
+    def log_line(self, time_ns: int, level: int, message: str, name: str, file: str,
+                 line: int) -> None: ...
+
+
+class RecorderLogHandler(logging.Handler):
+    """Copies log records into the ``/log`` topic (foxglove.Log) of a flight log or a live
+    view."""
+
+    def __init__(self, recorder: LogLineSink, level: int = logging.INFO) -> None:
         super().__init__(level)
         self.recorder = recorder
 

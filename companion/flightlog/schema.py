@@ -9,6 +9,7 @@ the same value recomputed, bit for bit (JSON floats round-trip exactly in Python
 
 from __future__ import annotations
 
+import base64
 import dataclasses
 import json
 import types
@@ -160,6 +161,21 @@ def stamp(time_ns: int) -> dict[str, int]:
     """A foxglove ``time`` from nanoseconds."""
     sec, nsec = divmod(max(0, int(time_ns)), 1_000_000_000)
     return {"sec": sec, "nsec": nsec}
+
+
+def image_message(call: int, t_s: float, capture_s: float | None, arrival_s: float | None,
+                  png: bytes, width: int, height: int, stamp_ns: int) -> dict[str, Any]:
+    """The ``/camera/image`` message (foxglove.CompressedImage plus the call's fields)."""
+    return {"timestamp": stamp(stamp_ns), "frame_id": "camera", "format": "png",
+            "data": base64.b64encode(png).decode("ascii"), "call": call, "t_s": t_s,
+            "capture_s": capture_s, "arrival_s": arrival_s, "width": width, "height": height}
+
+
+def log_message(time_ns: int, level: int, message: str, name: str, file: str,
+                line: int) -> dict[str, Any]:
+    """The ``/log`` message (foxglove.Log)."""
+    return {"timestamp": stamp(time_ns), "level": level, "message": message, "name": name,
+            "file": file, "line": line}
 
 
 def _pair(v: tuple[float, float] | None) -> list[float] | None:

@@ -13,7 +13,6 @@ error is logged once and recording stops, the flight goes on.
 
 from __future__ import annotations
 
-import base64
 import contextlib
 import logging
 import os
@@ -102,11 +101,9 @@ class McapFlightWriter:
     def frame(self, call: int, t_s: float, capture_s: float | None, arrival_s: float | None,
               rgb: NDArray[np.uint8], time_ns: int, stamp_ns: int) -> None:
         png = encode_png(rgb, self.params.png_level)
-        self._add(s.TOPIC_IMAGE, time_ns, call, {
-            "timestamp": s.stamp(stamp_ns), "frame_id": "camera", "format": "png",
-            "data": base64.b64encode(png).decode("ascii"), "call": call, "t_s": t_s,
-            "capture_s": capture_s, "arrival_s": arrival_s,
-            "width": int(rgb.shape[1]), "height": int(rgb.shape[0])})
+        self._add(s.TOPIC_IMAGE, time_ns, call, s.image_message(
+            call, t_s, capture_s, arrival_s, png, int(rgb.shape[1]), int(rgb.shape[0]),
+            stamp_ns))
 
     def ips(self, call: int, t_s: float, result: dict[str, Any], time_ns: int) -> None:
         self._add(s.TOPIC_IPS, time_ns, call, {"call": call, "t_s": t_s, **result})
@@ -121,9 +118,8 @@ class McapFlightWriter:
 
     def log_line(self, time_ns: int, level: int, message: str, name: str, file: str,
                  line: int) -> None:
-        self._add(s.TOPIC_LOG, time_ns, 0, {"timestamp": s.stamp(time_ns), "level": level,
-                                            "message": message, "name": name, "file": file,
-                                            "line": line})
+        self._add(s.TOPIC_LOG, time_ns, 0, s.log_message(time_ns, level, message, name, file,
+                                                         line))
 
     def _maybe_flush(self, t_s: float) -> None:
         if self._flushed_t is None:

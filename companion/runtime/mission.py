@@ -25,6 +25,7 @@ from companion.runtime.flight import Flight, try_command
 from companion.runtime.outcome import ExitCode, Outcome
 from companion.runtime.params import RuntimeParams
 from companion.runtime.setpoint_streamer import SetpointStreamer
+from companion.view.live import LiveFeed, LivePilot
 
 log = logging.getLogger(__name__)
 
@@ -45,9 +46,10 @@ class Mission:
     def __init__(self, link: VehicleLink, open_camera: CameraOpener, params: PilotParams,
                  runtime: RuntimeParams | None = None, clock: Clock | None = None,
                  pilot_factory: PilotFactory = core_pilot,
-                 flight_log: FlightRecorder | None = None) -> None:
+                 flight_log: FlightRecorder | None = None, live: LiveFeed | None = None) -> None:
         self.link = link
         self.flight_log = flight_log
+        self.live = live  # the live views' feed (companion/view/live.py), if any are open
         self._open_camera = open_camera
         self.params = params
         self.runtime = runtime or RuntimeParams()
@@ -133,6 +135,8 @@ class Mission:
         if self.flight_log is not None:
             pilot = RecordingPilot(pilot, self.flight_log, self.params, width_px, height_px,
                                    frame_time="arrival", time_ns=self._log_time_ns)
+        if self.live is not None:
+            pilot = LivePilot(pilot, self.live, self._log_time_ns)
         self._flying = True
         try:
             self.link.arm()

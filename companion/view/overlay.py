@@ -70,3 +70,13 @@ def draw_overlay(
         cv2.line(out, (x - arm, y), (x + arm, y), MARKER_RGB, 2, cv2.LINE_AA, _SHIFT)
         cv2.line(out, (x, y - arm), (x, y + arm), MARKER_RGB, 2, cv2.LINE_AA, _SHIFT)
     return out
+
+
+def camera_and_mask(frame: NDArray[np.uint8], result: IpsResult, scale: int = 1,
+                    gap_px: int = 4) -> NDArray[np.uint8]:
+    """One RGB panel: the frame with the overlay (left) and the IPS's mask with the same
+    drawing (right), ``gap_px`` of dark grey between; what the video and the live view show."""
+    cam = draw_overlay(frame, result, scale)
+    mask = draw_overlay(np.zeros_like(frame), result, scale)
+    gap = np.full((cam.shape[0], gap_px, 3), 40, np.uint8)
+    return np.ascontiguousarray(np.concatenate([cam, gap, mask], axis=1))
