@@ -1,5 +1,6 @@
 # Two commands on a fresh machine with Python >= 3.10:
-#   make demo   -- set up, then fly the paper's algorithm on the default track (lockstep)
+#   make demo   -- set up, then fly the companion against simbridge over MAVLink: two processes in
+#                  real time, the live view's address while it flies, the metrics and log at the end
 #   make test   -- set up, then lint, type-check and run the test suite
 PYTHON ?= python3
 VENV   ?= .venv
@@ -16,7 +17,7 @@ $(BIN)/.installed: pyproject.toml
 venv: $(BIN)/.installed
 
 demo: venv
-	$(BIN)/simbridge fly --out flight-demo
+	$(BIN)/redline-demo --out flight-demo
 
 lint: venv
 	$(BIN)/ruff check companion simbridge redline_mavlink tools tests

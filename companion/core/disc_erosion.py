@@ -13,7 +13,7 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.core import kernels
+from companion.core.kernel_set import Kernels, compiled
 
 U8 = NDArray[np.uint8]
 IntP = NDArray[np.intp]
@@ -58,7 +58,9 @@ def star_offsets(half: list[int], points: int) -> tuple[IntP, IntP]:
 class DiscErosion:
     """Erosion of (H, W) 0/255 images by the kernel whose row d spans -half[d]..half[d]."""
 
-    def __init__(self, half: list[int], height_px: int, width_px: int) -> None:
+    def __init__(self, half: list[int], height_px: int, width_px: int,
+                 kernels: Kernels | None = None) -> None:
+        self._kernels = kernels or compiled()
         self.radius_px = r = len(half) // 2
         self._half = np.array(half, np.intp)
         self._log2 = np.array([(2 * wd + 1).bit_length() - 1 for wd in half], np.intp)
@@ -71,6 +73,7 @@ class DiscErosion:
 
     def erode(self, img: U8) -> tuple[U8, Sums]:
         """The eroded image (a buffer reused by the next call) and (count, sum rows, sum cols)."""
-        kernels.erode_star(img, *self._star, self._padded, self._survivors)
-        sums = kernels.disc_survivors(img, self._half, self._log2, self._survivors, self._pyramid)
+        self._kernels.erode_star(img, *self._star, self._padded, self._survivors)
+        sums = self._kernels.disc_survivors(img, self._half, self._log2, self._survivors,
+                                            self._pyramid)
         return self._survivors, sums

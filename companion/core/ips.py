@@ -31,9 +31,9 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.core import kernels
 from companion.core.angles import TWO_PI, wrap_rad
 from companion.core.disc_erosion import DiscErosion, Sums, disc_rows
+from companion.core.kernel_set import EXACT_COEFFICIENT, Kernels, compiled
 from companion.core.params import IpsParams
 
 U8 = NDArray[np.uint8]
@@ -68,7 +68,7 @@ def colour_coefficients(params: IpsParams) -> tuple[int, int, int, int] | None:
     inv_g, inv_b = 1 / Fraction(params.green_divisor), 1 / Fraction(params.blue_divisor)
     lcm = math.lcm(inv_g.denominator, inv_b.denominator)
     coef = (Fraction(lcm), inv_g * lcm, inv_b * lcm, Fraction(lcm * params.threshold))
-    if any(abs(c) > kernels.EXACT_COEFFICIENT for c in coef):
+    if any(abs(c) > EXACT_COEFFICIENT for c in coef):
         return None
     return int(coef[0]), int(coef[1]), int(coef[2]), int(coef[3])
 
@@ -77,13 +77,16 @@ class ImageProcessor:
     """Paper Algorithm 2 on ``width_px`` x ``height_px`` RGB frames; remembers the last bearing.
 
     Construction compiles the kernels (or loads them from numba's cache), so the first frame
-    is as fast as the others.
+    is as fast as the others. ``kernels``: the kernel set (default: the compiled one;
+    :mod:`companion.core.kernels_opencv`: the same results without numba).
     """
 
-    def __init__(self, params: IpsParams, width_px: int, height_px: int) -> None:
+    def __init__(self, params: IpsParams, width_px: int, height_px: int,
+                 kernels: Kernels | None = None) -> None:
         if int(width_px) < 8 or int(height_px) < 8:
             raise ValueError(f"frame size {width_px}x{height_px} px too small; need >= 8x8")
         self.params = params
+        self.kernels = kernels = kernels or compiled()
         self.width_px = w = int(width_px)
         self.height_px = h = int(height_px)
         scale = w / params.reference_width_px
@@ -95,7 +98,7 @@ class ImageProcessor:
         self._erosion_px = k = round(params.erosion_px * scale) if params.erosion_px > 0 else 0
         self._anchor = (k - 1) // 2
         radius = params.marker_erosion_radius_px * scale
-        self._disc = DiscErosion(disc_rows(math.floor(radius * radius + 1e-9)), h, w)
+        self._disc = DiscErosion(disc_rows(math.floor(radius * radius + 1e-9)), h, w, kernels)
         self._coef = colour_coefficients(params)
         self._half_sum = params.green_divisor == params.blue_divisor == 2  # the paper's
         self._full_shape = (h, w, 3)
@@ -137,12 +140,13 @@ class ImageProcessor:
         else:
             red, green, blue = self._planes
             cv2.split(rgb, [red, green, blue])
+            k, threshold = self.kernels, self.params.threshold
             if self.params.red_dominant:
-                kernels.binarize_red_dominant(red, green, blue, self.params.threshold, self._bin)
+                k.binarize_red_dominant(red, green, blue, threshold, self._bin)
             elif self._half_sum:
-                kernels.binarize_half_sum(red, green, blue, self.params.threshold, self._bin)
+                k.binarize_half_sum(red, green, blue, threshold, self._bin)
             else:
-                kernels.binarize(red, green, blue, *self._coef, self._bin)
+                k.binarize(red, green, blue, *self._coef, self._bin)
         return self._bin
 
     def _vtp(self, mask: U8, centre: float | None) -> tuple[int, float, float, float]:
@@ -159,7 +163,7 @@ class ImageProcessor:
                 stop = n + bisect.bisect_right(th, hi - TWO_PI)
             else:
                 start, stop = bisect.bisect_left(th, lo), bisect.bisect_right(th, hi)
-        count, row_sum, col_sum = kernels.sector_sums(
+        count, row_sum, col_sum = self.kernels.sector_sums(
             mask, self._ann_idx[start:stop], self._ann_row[start:stop], self._ann_col[start:stop]
         )
         if not count:
@@ -208,8 +212,8 @@ class ImageProcessor:
         binary = self._binarize(self.check_frame(frame_rgb))
         mask = np.empty_like(binary)
         if self._erosion_px > 1:
-            kernels.erode_square(binary, self._erosion_px, self._anchor, self._rows, self._cols,
-                                 mask)
+            self.kernels.erode_square(binary, self._erosion_px, self._anchor, self._rows,
+                                      self._cols, mask)
         else:
             np.copyto(mask, binary)
         marker = self._disc.erode(binary)[1] if detect_marker else (0, 0, 0)

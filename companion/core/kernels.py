@@ -1,4 +1,5 @@
 """The IPS's per-pixel loops, compiled with numba: colour test, square erosion, disc erosion.
+(:mod:`companion.core.kernels_opencv` gives the same results without numba.)
 
 Morphology as in MATLAB (the authors' model): pixels outside the image never erode. Images
 are 0/255 uint8; an erosion is a bitwise AND over its kernel. Every function is exact and
@@ -26,8 +27,6 @@ F = TypeVar("F", bound=Callable[..., Any])
 U8 = NDArray[np.uint8]
 IntP = NDArray[np.intp]
 
-EXACT_COEFFICIENT = 2**14  # colour coefficients up to this keep float32 sums exact (< 2**24)
-
 
 def _jit(fn: F) -> F:
     """numba's njit, typed for mypy: no Python objects, no GIL, cached on disk."""
@@ -51,7 +50,7 @@ def _copy(src: U8, dst: U8) -> None:
 def binarize(red: U8, green: U8, blue: U8, a: int, b: int, c: int, d: int, out: U8) -> None:
     """out = 255 where a R - b G - c B >= d, else 0, on (H, W) colour planes.
 
-    Exact for integers |a|, |b|, |c|, |d| <= EXACT_COEFFICIENT.
+    Exact for integers |a|, |b|, |c|, |d| <= EXACT_COEFFICIENT (companion.core.kernel_set).
     """
     af, bf, cf, df = np.float32(a), np.float32(b), np.float32(c), np.float32(d)
     for y in range(out.shape[0]):

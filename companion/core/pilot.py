@@ -26,6 +26,7 @@ from companion.core.envelope import SafetyEnvelope
 from companion.core.freeze import FreezeDetector
 from companion.core.hough import HoughFollower
 from companion.core.ips import ImageProcessor, IpsResult
+from companion.core.kernel_set import Kernels
 from companion.core.line_map import LineMap, PixelChain
 from companion.core.mission import VISION_STATES, MissionStateMachine, VisionFlags
 from companion.core.params import PilotParams
@@ -68,9 +69,11 @@ class CorePilot(Protocol):
 class Pilot:
     """IPS + path planner + mission state machine for one flight."""
 
-    def __init__(self, params: PilotParams, width_px: int, height_px: int) -> None:
+    def __init__(self, params: PilotParams, width_px: int, height_px: int,
+                 kernels: Kernels | None = None) -> None:
+        """``kernels``: the IPS's kernel set (default: compiled; the decisions are the same)."""
         self.params = params
-        self.ips = ImageProcessor(params.ips, width_px, height_px)
+        self.ips = ImageProcessor(params.ips, width_px, height_px, kernels)
         self.tracker: PathTracker | None = None
         if params.algorithm == "redline":
             self.tracker = PathTracker(params.tracking, params.camera, self.ips)

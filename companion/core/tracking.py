@@ -95,7 +95,8 @@ class PathTracker:
         self._bearing = np.arctan2(self._right_px, self._fwd_px)
         radius = max(1, round(params.marker_erosion_px * width_px / 160))
         ellipse = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
-        self._disc = DiscErosion(kernel_rows(np.asarray(ellipse, np.uint8)), height_px, width_px)
+        self._disc = DiscErosion(kernel_rows(np.asarray(ellipse, np.uint8)), height_px, width_px,
+                                 ips.kernels)
         square = round(ips.params.erosion_px * width_px / ips.params.reference_width_px)
         self._eroded_px = max(square - 1, 0) + 2 * radius  # what both erosions take off a disc
         self._prev_bearing: float | None = None

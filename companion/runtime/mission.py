@@ -34,10 +34,12 @@ CameraOpener = Callable[[VehicleLink], tuple[FrameSourceLike, Frame]]
 
 
 def core_pilot(params: PilotParams, width_px: int, height_px: int) -> CorePilot:
-    """The companion core's :class:`~companion.core.pilot.Pilot`."""
+    """The companion core's :class:`~companion.core.pilot.Pilot`, with the OpenCV kernels: no
+    numba in the companion process (its footprint; docs/design.md, "Two kernel sets")."""
+    from companion.core.kernel_set import opencv
     from companion.core.pilot import Pilot
 
-    return Pilot(params, width_px, height_px)
+    return Pilot(params, width_px, height_px, opencv())
 
 
 class Mission:

@@ -42,7 +42,8 @@ class ViewParams:
     """What the page gets, and how often."""
 
     rate_hz: float = 20.0  # updates a second to each open page (docs/design.md: >= 10)
-    scale: int = 3  # frames enlarged this many times (160x120 -> 480x360) before drawing
+    scale: int = 2  # frames enlarged this many times (160x120 -> 320x240) before drawing (the
+    # page shows them 1.5 times larger: scale 3 costs twice the CPU, 2.7 ms a frame here)
     jpeg_quality: int = 80  # of the frames sent (OpenCV's 0..100)
 
     def __post_init__(self) -> None:

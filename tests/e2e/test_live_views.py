@@ -48,7 +48,7 @@ def test_the_page_shows_frames_and_the_mission_state_as_it_changes(procs: Proces
     changes = [a for a, b in itertools.pairwise(states) if a != b]
     assert {"TAKEOFF", "FOLLOWING"} <= set(states), states
     assert len(changes) >= 2, f"the state text changed {len(changes)} times: {states}"
-    assert max(int(str(v["width"])) for v in seen) == 2 * 480 + 4  # camera | mask, 3x
+    assert max(int(str(v["width"])) for v in seen) == 2 * 320 + 4  # camera | mask, 2x
     assert max(int(str(v["updates"])) for v in seen) >= 10  # the page counts them each second
 
 

@@ -1,0 +1,95 @@
+"""The IPS's per-pixel kernels with OpenCV and numpy, without numba: the same functions, the
+same arguments, the same results to the bit as :mod:`companion.core.kernels`.
+
+What the real-time companion runs (``companion run``): numba's compiler and its LLVM take
+about 100 MB of resident memory once loaded, two thirds of a Raspberry Pi 4 companion's
+budget, and at a camera's 5 to 30 frames a second the compiled kernels' speed-up (about 2.5x
+on a 160x120 frame, README "Dependencies") does not matter. Lockstep flights, the scoreboard
+and replay keep the compiled ones (docs/design.md, "Two kernel sets").
+
+Morphology as in MATLAB: pixels outside the image never erode (a border of 255). The scratch
+arguments of the compiled kernels are accepted and, where OpenCV needs none, unused.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+from numpy.typing import NDArray
+
+U8 = NDArray[np.uint8]
+IntP = NDArray[np.intp]
+
+
+def binarize(red: U8, green: U8, blue: U8, a: int, b: int, c: int, d: int, out: U8) -> None:
+    """out = 255 where a R - b G - c B >= d, else 0 (exact for |a|..|d| <= 2**14)."""
+    f = (np.float32(a) * red.astype(np.float32) - np.float32(b) * green.astype(np.float32)
+         - np.float32(c) * blue.astype(np.float32))
+    np.multiply(f >= np.float32(d), 255, out=out, casting="unsafe")
+
+
+def binarize_half_sum(red: U8, green: U8, blue: U8, k: int, out: U8) -> None:
+    """out = 255 where R - (G + B) / 2 >= k, else 0: R >= k and R - k >= ceil((G + B) / 2)."""
+    half_up = (green | blue) - ((green ^ blue) >> 1)
+    k8 = np.uint8(k)
+    ok = (red >= k8) & ((red - k8) >= half_up)
+    np.multiply(ok, 255, out=out, casting="unsafe")
+
+
+def binarize_red_dominant(red: U8, green: U8, blue: U8, k: int, out: U8) -> None:
+    """out = 255 where R - (G + B) / 2 >= k and R >= G + B, else 0, in int16 (exact)."""
+    r = red.astype(np.int16)
+    gb = green.astype(np.int16) + blue.astype(np.int16)
+    ok = (r + r - gb >= np.int16(2 * k)) & (r >= gb)
+    np.multiply(ok, 255, out=out, casting="unsafe")
+
+
+def _erode(src: U8, kernel: U8, anchor: tuple[int, int], out: U8) -> None:
+    cv2.erode(src, kernel, dst=out, anchor=anchor, iterations=1,
+              borderType=cv2.BORDER_CONSTANT, borderValue=255)
+
+
+def erode_square(src: U8, k: int, anchor: int, rows: U8, cols: U8, out: U8) -> None:
+    """out = erosion of ``src`` by a k x k square with its origin at (anchor, anchor)."""
+    _erode(src, np.ones((k, k), np.uint8), (anchor, anchor), out)
+
+
+def erode_star(src: U8, dy: IntP, dx: IntP, padded: U8, out: U8) -> None:
+    """out = erosion of ``src`` by the offsets (dy[i], dx[i])."""
+    pad = (padded.shape[0] - src.shape[0]) // 2
+    kernel = np.zeros((2 * pad + 1, 2 * pad + 1), np.uint8)
+    kernel[pad + dy, pad + dx] = 1
+    _erode(src, kernel, (pad, pad), out)
+
+
+def disc_survivors(
+    img: U8, half: IntP, log2: IntP, candidates: U8, pyramid: U8
+) -> tuple[int, int, int]:
+    """(count, sum of rows, sum of cols) of the pixels the erosion of ``img`` by the kernel
+    whose row d (-r..r) spans -half[d + r]..half[d + r] keeps, among those set in
+    ``candidates``; ``candidates`` becomes the eroded image."""
+    if not cv2.countNonZero(candidates):
+        return 0, 0, 0
+    r = half.size // 2
+    kernel = np.zeros((2 * r + 1, 2 * r + 1), np.uint8)
+    for i, wd in enumerate(half.tolist()):
+        kernel[i, r - wd : r + wd + 1] = 1
+    # Only the candidates' box is decided: its pixels see no farther than r beyond it, and
+    # beyond the image the border is set.
+    h, w = img.shape
+    x0, y0, bw, bh = cv2.boundingRect(candidates)
+    y1, x1 = y0 + bh, x0 + bw
+    top, left = max(y0 - r, 0), max(x0 - r, 0)
+    roi = np.ascontiguousarray(img[top : min(y1 + r, h), left : min(x1 + r, w)])
+    eroded = np.empty_like(roi)
+    _erode(roi, kernel, (r, r), eroded)
+    box = candidates[y0:y1, x0:x1]
+    np.bitwise_and(box, eroded[y0 - top : y1 - top, x0 - left : x1 - left], out=box)
+    ys, xs = np.nonzero(box)
+    return int(ys.size), int(ys.sum()) + y0 * int(ys.size), int(xs.sum()) + x0 * int(xs.size)
+
+
+def sector_sums(mask: U8, index: IntP, rows: IntP, cols: IntP) -> tuple[int, int, int]:
+    """(count, sum of rows, sum of cols) of the set pixels of ``mask`` at flat ``index``."""
+    hit = mask.reshape(-1)[index] != 0
+    return int(np.count_nonzero(hit)), int(rows[hit].sum()), int(cols[hit].sum())
