@@ -3,8 +3,8 @@ same arguments, the same results to the bit as :mod:`companion.core.kernels`.
 
 What the real-time companion runs (``companion run``): numba's compiler and its LLVM take
 about 100 MB of resident memory once loaded, two thirds of a Raspberry Pi 4 companion's
-budget, and at a camera's 5 to 30 frames a second the compiled kernels' speed-up (about 2.5x
-on a 160x120 frame, README "Dependencies") does not matter. Lockstep flights, the scoreboard
+budget, and at a camera's 5 to 30 frames a second of 160x120 the compiled kernels' speed-up
+does not matter (README, "Footprint"). Lockstep flights, the scoreboard
 and replay keep the compiled ones (docs/design.md, "Two kernel sets").
 
 Morphology as in MATLAB: pixels outside the image never erode (a border of 255). The scratch

@@ -43,7 +43,7 @@ class ViewParams:
 
     rate_hz: float = 20.0  # updates a second to each open page (docs/design.md: >= 10)
     scale: int = 2  # frames enlarged this many times (160x120 -> 320x240) before drawing (the
-    # page shows them 1.5 times larger: scale 3 costs twice the CPU, 2.7 ms a frame here)
+    # page shows them 1.5 times larger; 3 costs about twice the CPU; ours)
     jpeg_quality: int = 80  # of the frames sent (OpenCV's 0..100)
 
     def __post_init__(self) -> None:

@@ -27,7 +27,8 @@ def test_json_times_both_sizes(capsys: pytest.CaptureFixture[str]) -> None:
 def test_table(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["--frames", "24", "--preset", "authors"]) == 0
     lines = capsys.readouterr().out.splitlines()
-    assert lines[0].startswith("IPS (preset authors, marker on) vs Canny+HoughLinesP; ")
+    assert lines[0].startswith("IPS (preset authors, marker on, compiled kernels) vs "
+                               "Canny+HoughLinesP; ")
     assert lines[0].endswith(", 1 thread, 24 frames")
     assert [line.split()[0] for line in lines[2:4]] == SIZES
     assert lines[4].startswith("(microseconds per frame")
@@ -38,3 +39,10 @@ def test_frames_below_one_is_a_usage_error(capsys: pytest.CaptureFixture[str]) -
         main(["--frames", "0"])
     assert exc.value.code == 2
     assert "redline-bench-ips: error: --frames must be >= 1" in capsys.readouterr().err
+
+
+def test_the_opencv_kernels_are_timed_too(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["--frames", "24", "--kernels", "opencv", "--json"]) == 0
+    report = json.loads(capsys.readouterr().out)
+    assert report["kernels"] == "opencv"
+    assert all(size["ips"]["median_us"] > 0 for size in report["sizes"].values())

@@ -24,6 +24,7 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.core.ips import ImageProcessor
+from companion.core.kernel_set import compiled, opencv
 from companion.core.params import PRESETS, preset
 
 SIZES = ((160, 120), (640, 480))
@@ -102,18 +103,20 @@ def stats(values: list[float]) -> dict[str, float]:
     }
 
 
-def bench(n: int, preset_name: str) -> dict[str, Any]:
+def bench(n: int, preset_name: str, kernels: str = "compiled") -> dict[str, Any]:
     cv2.setNumThreads(1)
+    kernel_set = opencv() if kernels == "opencv" else compiled()
     report: dict[str, Any] = {
         "frames": n,
         "preset": preset_name,
+        "kernels": kernels,
         "opencv": cv2.__version__,
         "cv2_threads": cv2.getNumThreads(),
         "sizes": {},
     }
     for width, height in SIZES:
         frames = make_frames(width, height)
-        ips = ImageProcessor(preset(preset_name).ips, width, height)
+        ips = ImageProcessor(preset(preset_name).ips, width, height, kernel_set)
         ips_t = time_per_frame(frames, n, functools.partial(ips.process, detect_marker=True))
         hough_t = time_per_frame(frames, n, hough(width))
         ips_s, hough_s = stats(ips_t["all"]), stats(hough_t["all"])
@@ -131,7 +134,8 @@ def bench(n: int, preset_name: str) -> dict[str, Any]:
 
 def print_table(report: dict[str, Any]) -> None:
     print(
-        f"IPS (preset {report['preset']}, marker on) vs Canny+HoughLinesP; "
+        f"IPS (preset {report['preset']}, marker on, {report['kernels']} kernels) vs "
+        "Canny+HoughLinesP; "
         f"OpenCV {report['opencv']}, {report['cv2_threads']} thread, {report['frames']} frames"
     )
     head = "size       IPS med   p99 | line  marker | Hough med   p99 | IPS/Hough | target"
@@ -159,11 +163,14 @@ def main(argv: list[str] | None = None) -> int:
         default="paper",
         help="IPS parameters (default: %(default)s)",
     )
+    parser.add_argument("--kernels", choices=("compiled", "opencv"), default="compiled",
+                        help="the IPS's kernel set: numba's (lockstep) or OpenCV's (companion "
+                             "run; docs/design.md, 'Two kernel sets'; default: %(default)s)")
     parser.add_argument("--json", action="store_true", help="print the report as JSON")
     args = parser.parse_args(argv)
     if args.frames < 1:
         parser.error("--frames must be >= 1")
-    report = bench(args.frames, args.preset)
+    report = bench(args.frames, args.preset, args.kernels)
     if args.json:
         json.dump(report, sys.stdout, indent=2)
         print()
