@@ -122,7 +122,6 @@ class ViewServer:
         self.encoder = FrameEncoder(feed, self.params)
         self.page = resources.files("companion.view").joinpath("page.html").read_bytes()
         self._closed = threading.Event()
-        self.updates_sent = 0
         handler = type("Handler", (_Handler,), {"view": self})
         server = _Server6 if ":" in host else ThreadingHTTPServer
         self._httpd = server((host, port), handler)
@@ -169,7 +168,6 @@ class ViewServer:
                 handler.wfile.flush()
             except OSError:  # the page was closed
                 return
-            self.updates_sent += data.startswith(b"data")
             next_s = max(next_s + period, time.monotonic())
             self._closed.wait(next_s - time.monotonic())
 
