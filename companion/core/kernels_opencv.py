@@ -67,25 +67,35 @@ def disc_survivors(
 ) -> tuple[int, int, int]:
     """(count, sum of rows, sum of cols) of the pixels the erosion of ``img`` by the kernel
     whose row d (-r..r) spans -half[d + r]..half[d + r] keeps, among those set in
-    ``candidates``; ``candidates`` becomes the eroded image."""
+    ``candidates``; ``candidates`` becomes the eroded image.
+
+    As the compiled kernel does: each kernel row's segment is the AND of two power-of-two
+    windows of a doubling pyramid (``log2[d + r]`` the largest j with 2**j <= its length), here
+    in numpy slices over the candidates' box alone; its pixels see no farther than r beyond it,
+    and beyond the image the border is set.
+    """
     if not cv2.countNonZero(candidates):
         return 0, 0, 0
-    r = half.size // 2
-    kernel = np.zeros((2 * r + 1, 2 * r + 1), np.uint8)
-    for i, wd in enumerate(half.tolist()):
-        kernel[i, r - wd : r + wd + 1] = 1
-    # Only the candidates' box is decided: its pixels see no farther than r beyond it, and
-    # beyond the image the border is set.
     h, w = img.shape
+    r = half.size // 2
     x0, y0, bw, bh = cv2.boundingRect(candidates)
     y1, x1 = y0 + bh, x0 + bw
-    top, left = max(y0 - r, 0), max(x0 - r, 0)
-    roi = np.ascontiguousarray(img[top : min(y1 + r, h), left : min(x1 + r, w)])
-    eroded = np.empty_like(roi)
-    _erode(roi, kernel, (r, r), eroded)
-    box = candidates[y0:y1, x0:x1]
-    np.bitwise_and(box, eroded[y0 - top : y1 - top, x0 - left : x1 - left], out=box)
-    ys, xs = np.nonzero(box)
+    top, left = y0 - r, x0 - r  # padded[i, j] is img[top + i, left + j], 255 outside the image
+    padded = np.full((bh + 2 * r, bw + 2 * r), 255, np.uint8)
+    src = img[max(top, 0) : min(y1 + r, h), max(left, 0) : min(x1 + r, w)]
+    padded[max(top, 0) - top : max(top, 0) - top + src.shape[0],
+           max(left, 0) - left : max(left, 0) - left + src.shape[1]] = src
+    levels = [padded]  # levels[j][:, c] = AND of padded[:, c .. c + 2**j - 1]
+    for j in range(1, int(log2.max()) + 1):
+        prev, span = levels[-1], 1 << (j - 1)
+        levels.append(prev[:, :-span] & prev[:, span:])
+    keep = candidates[y0:y1, x0:x1]
+    for i, (wd, j) in enumerate(zip(half.tolist(), log2.tolist(), strict=True)):
+        level, c0 = levels[j], r - wd  # the window of box column 0 starts at padded col c0
+        c1 = c0 + 2 * wd + 1 - (1 << j)
+        rows = slice(i, i + bh)  # kernel row d = i - r of box row 0 is padded row i
+        keep &= level[rows, c0 : c0 + bw] & level[rows, c1 : c1 + bw]
+    ys, xs = np.nonzero(keep)
     return int(ys.size), int(ys.sum()) + y0 * int(ys.size), int(xs.sum()) + x0 * int(xs.size)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 
 from pathlib import Path
 
+import cv2
 import numpy as np
 import pytest
 
@@ -54,6 +55,18 @@ def test_the_erosions_agree_on_random_masks(seed: int) -> None:
         discs = [DiscErosion(disc_rows(radius2), h, w, kern) for kern in (compiled, opencv)]
         (a, sums_a), (b, sums_b) = (d.erode(img) for d in discs)
         assert sums_a == sums_b and np.array_equal(a, b), radius2
+
+
+@pytest.mark.parametrize("seed", range(3))
+def test_the_disc_erosion_agrees_at_640x480_with_a_large_disc(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    img = cv2.resize(blobs(rng, 120, 160), (640, 480), interpolation=cv2.INTER_NEAREST)
+    discs = [DiscErosion(disc_rows(radius2), 480, 640, kern)
+             for radius2 in (30 * 30, 56 * 56) for kern in (compiled, opencv)]
+    results = [d.erode(img) for d in discs]
+    for (a, sums_a), (b, sums_b) in zip(results[::2], results[1::2], strict=True):
+        assert sums_a == sums_b and np.array_equal(a, b)
+    assert results[0][1][0] > 0  # some pixels survive: the test decides something
 
 
 @pytest.mark.parametrize("preset", sorted(PRESETS))
