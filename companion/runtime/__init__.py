@@ -9,7 +9,9 @@ between; when the pilot says land, the autopilot's landing is commanded, the
 stream stops, and the mission ends once the vehicle is on the ground and disarmed (the companion
 disarms it itself after ``disarm_after_landed_s`` on the ground).
 
-With a :class:`~companion.flightlog.FlightRecorder`, every call of the companion core (each
+With a :class:`~companion.view.live.LiveFeed` (``companion run --view``, ``--foxglove``) every
+call of the core is handed to the live views as well, without waiting for them. With a
+:class:`~companion.flightlog.FlightRecorder`, every call of the companion core (each
 frame with its arrival time, each step's telemetry and decision) and the companion's log
 messages are recorded as the flight goes, for ``companion replay``; the MAVLink traffic goes
 to the .tlog beside it through the link (see ``companion.cli``).

@@ -1,1 +1,3 @@
-"""Drawing for people: the IPS overlay on a camera frame."""
+"""What people see: the IPS overlay on a camera frame (``overlay``), and a flight live in a
+browser or in Foxglove (``live``, ``server``, ``foxglove``, ``views``; docs/design.md, "Live
+views")."""
