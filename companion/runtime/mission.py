@@ -25,6 +25,7 @@ from companion.runtime.flight import Flight, try_command
 from companion.runtime.outcome import ExitCode, Outcome
 from companion.runtime.params import RuntimeParams
 from companion.runtime.setpoint_streamer import SetpointStreamer
+from companion.view.live import LiveFeed, LivePilot
 
 log = logging.getLogger(__name__)
 
@@ -33,10 +34,12 @@ CameraOpener = Callable[[VehicleLink], tuple[FrameSourceLike, Frame]]
 
 
 def core_pilot(params: PilotParams, width_px: int, height_px: int) -> CorePilot:
-    """The companion core's :class:`~companion.core.pilot.Pilot`."""
+    """The companion core's :class:`~companion.core.pilot.Pilot`, with the OpenCV kernels: no
+    numba in the companion process (its footprint; docs/design.md, "Two kernel sets")."""
+    from companion.core.kernel_set import opencv
     from companion.core.pilot import Pilot
 
-    return Pilot(params, width_px, height_px)
+    return Pilot(params, width_px, height_px, opencv())
 
 
 class Mission:
@@ -45,9 +48,10 @@ class Mission:
     def __init__(self, link: VehicleLink, open_camera: CameraOpener, params: PilotParams,
                  runtime: RuntimeParams | None = None, clock: Clock | None = None,
                  pilot_factory: PilotFactory = core_pilot,
-                 flight_log: FlightRecorder | None = None) -> None:
+                 flight_log: FlightRecorder | None = None, live: LiveFeed | None = None) -> None:
         self.link = link
         self.flight_log = flight_log
+        self.live = live  # the live views' feed (companion/view/live.py), if any are open
         self._open_camera = open_camera
         self.params = params
         self.runtime = runtime or RuntimeParams()
@@ -133,6 +137,8 @@ class Mission:
         if self.flight_log is not None:
             pilot = RecordingPilot(pilot, self.flight_log, self.params, width_px, height_px,
                                    frame_time="arrival", time_ns=self._log_time_ns)
+        if self.live is not None:
+            pilot = LivePilot(pilot, self.live, self._log_time_ns)
         self._flying = True
         try:
             self.link.arm()
