@@ -16,6 +16,7 @@ mission, the envelope and the holds stay.
 
 from __future__ import annotations
 
+from abc import ABC, abstractmethod
 from typing import Protocol
 
 import numpy as np
@@ -70,6 +71,41 @@ class CorePilot(Protocol):
         """The marker's floor position (north, east, m) in the newest frame, from the tracker's
         floor geometry; None without a tracker or with no marker in that frame."""
         ...
+
+
+class PilotWrapper(ABC):
+    """A :class:`CorePilot` that forwards every call to :attr:`pilot`: the interface of wrappers
+    that watch the calls (the flight recorder, the live view) and override ``on_frame``/``step``."""
+
+    @property
+    @abstractmethod
+    def pilot(self) -> CorePilot:
+        """The pilot wrapped."""
+
+    @property
+    def state(self) -> MissionState:
+        return self.pilot.state
+
+    def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult:
+        return self.pilot.on_frame(t_s, frame_rgb)
+
+    def step(self, t_s: float, telemetry: Telemetry) -> Decision:
+        return self.pilot.step(t_s, telemetry)
+
+    @property
+    def safety_fault(self) -> str | None:
+        return self.pilot.safety_fault
+
+    @property
+    def frames_stopped(self) -> bool:
+        return self.pilot.frames_stopped
+
+    def hold_setpoint(self) -> Setpoint | None:
+        return self.pilot.hold_setpoint()
+
+    @property
+    def marker_ne(self) -> tuple[float, float] | None:
+        return self.pilot.marker_ne
 
 
 class Pilot:

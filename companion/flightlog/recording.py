@@ -19,14 +19,14 @@ from numpy.typing import NDArray
 from companion import __version__
 from companion.core.ips import IpsResult
 from companion.core.params import PilotParams
-from companion.core.pilot import CorePilot
-from companion.core.types import Decision, MissionState, Setpoint, Telemetry
+from companion.core.pilot import CorePilot, PilotWrapper
+from companion.core.types import Decision, Telemetry
 from companion.flightlog import schema as s
 from companion.flightlog.writer import FlightLogError, FlightRecorder
 
 log = logging.getLogger(__name__)
 
-class RecordingPilot:
+class RecordingPilot(PilotWrapper):
     """A pilot that records every call into ``recorder`` and forwards it to ``pilot``.
 
     The record is the exact call sequence the core saw, which is what replay re-drives:
@@ -43,7 +43,7 @@ class RecordingPilot:
                  preset: str | None = None) -> None:
         if frame_time not in ("arrival", "capture"):
             raise ValueError(f"frame_time must be 'arrival' or 'capture', not {frame_time!r}")
-        self.pilot = pilot
+        self._pilot = pilot
         self.recorder = recorder
         self._capture = frame_time == "capture"
         self._latency_s = latency_s
@@ -57,23 +57,8 @@ class RecordingPilot:
         recorder.metadata(s.META_PILOT, meta)
 
     @property
-    def state(self) -> MissionState:
-        return self.pilot.state
-
-    @property
-    def safety_fault(self) -> str | None:
-        return self.pilot.safety_fault
-
-    @property
-    def frames_stopped(self) -> bool:
-        return self.pilot.frames_stopped
-
-    def hold_setpoint(self) -> Setpoint | None:
-        return self.pilot.hold_setpoint()
-
-    @property
-    def marker_ne(self) -> tuple[float, float] | None:
-        return self.pilot.marker_ne
+    def pilot(self) -> CorePilot:
+        return self._pilot
 
     def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult:
         if not _recordable(frame_rgb):  # the IPS rejects it before any state changes

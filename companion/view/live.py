@@ -19,8 +19,8 @@ import numpy as np
 from numpy.typing import NDArray
 
 from companion.core.ips import IpsResult
-from companion.core.pilot import CorePilot
-from companion.core.types import Decision, MissionState, Setpoint, Telemetry
+from companion.core.pilot import CorePilot, PilotWrapper
+from companion.core.types import Decision, Telemetry
 
 
 @dataclass(frozen=True)
@@ -155,31 +155,20 @@ def _ms(seconds: float | None) -> float | None:
     return None if seconds is None else 1e3 * seconds
 
 
-class LivePilot:
+class LivePilot(PilotWrapper):
     """A pilot that publishes every call into ``feed`` and forwards it to ``pilot``;
     ``time_ns`` maps flight time to Unix time (as the flight log's recorder is given)."""
 
     def __init__(self, pilot: CorePilot, feed: LiveFeed,
                  time_ns: Callable[[float], int]) -> None:
-        self.pilot = pilot
+        self._pilot = pilot
         self.feed = feed
         self._time_ns = time_ns
         self._call = 0
 
     @property
-    def state(self) -> MissionState:
-        return self.pilot.state
-
-    @property
-    def safety_fault(self) -> str | None:
-        return self.pilot.safety_fault
-
-    @property
-    def frames_stopped(self) -> bool:
-        return self.pilot.frames_stopped
-
-    def hold_setpoint(self) -> Setpoint | None:
-        return self.pilot.hold_setpoint()
+    def pilot(self) -> CorePilot:
+        return self._pilot
 
     def on_frame(self, t_s: float, frame_rgb: NDArray[np.uint8]) -> IpsResult:
         call, self._call = self._call, self._call + 1
