@@ -20,7 +20,8 @@ MAVSDK 4 (the ``mavsdk`` package) is a ctypes binding over the bundled ``libcmav
   setpoint.
 * Telemetry: position_velocity_ned (LOCAL_POSITION_NED), attitude_euler (ATTITUDE), landed
   state (EXTENDED_SYS_STATE), armed and flight mode (HEARTBEAT), home (HOME_POSITION),
-  status_text (STATUSTEXT), each stored with its arrival time by MAVSDK's callback thread.
+  status_text (STATUSTEXT), health (is_local_position_ok: said while no position comes), each
+  stored with its arrival time by MAVSDK's callback thread.
 * Camera discovery: MavlinkDirect sends REQUEST_MESSAGE 269 (then legacy 2504) to compids
   100..105 and reads the ``uri`` of the VIDEO_STREAM_INFORMATION replies.
 """
@@ -39,6 +40,7 @@ from companion.adapters.connection import (
     openable_connection,
     parse_connection,
 )
+from companion.adapters.readiness import READY_HINT, ReadyReport, waiting_for
 from companion.adapters.vehicle_link import (
     CAMERA_COMPIDS,
     AutopilotKind,
@@ -138,6 +140,7 @@ class MavsdkLink(VehicleLink):
         tel.subscribe_flight_mode(self._on_mode)
         tel.subscribe_home(self._on_home)
         tel.subscribe_status_text(self._on_text)
+        tel.subscribe_health(self._on_health)
 
     # MAVSDK's callback thread: store and return.
     def _on_position(self, reading: Any, _: Any) -> None:
@@ -172,6 +175,10 @@ class MavsdkLink(VehicleLink):
         with self._lock:
             self._vehicle.home = True
 
+    def _on_health(self, health: Any, _: Any) -> None:
+        with self._lock:
+            self._vehicle.local_position_ok = bool(health.is_local_position_ok)
+
     def _on_text(self, text: Any, _: Any) -> None:
         with self._lock:
             self._vehicle.texts.append((self._clock.now(), str(text.text)))
@@ -186,18 +193,21 @@ class MavsdkLink(VehicleLink):
                 setter(rate)
             except Exception as exc:  # the vehicle's default rates may do
                 log.warning("MAVSDK could not set a telemetry rate: %s", exc)
-        deadline = self._clock.now() + timeout_s
-        vehicle = self._vehicle
+        start = self._clock.now()
+        name = self._kind.value if self._kind else "vehicle"
+        report = ReadyReport(name)
         while True:
+            waited = self._clock.now() - start
             with self._lock:
-                missing = vehicle.missing()
+                missing = waiting_for(self._vehicle, origin_reported=False)
+            report.update(missing, waited)
             if not missing:
+                report.ready(waited)
                 return
             self.ensure_alive()
-            if self._clock.now() >= deadline:
-                raise NotReady(f"{self._kind.value if self._kind else 'vehicle'} on "
-                               f"{self.url} not ready after {timeout_s:.0f} s: "
-                               + "; ".join(missing))
+            if waited >= timeout_s:
+                raise NotReady(f"{name} on {self.url} not ready after {timeout_s:.0f} s: "
+                               + "; ".join(missing) + READY_HINT)
             self._clock.sleep(0.05)
 
     def _refused(self, what: str, exc: Exception, since_s: float,

@@ -318,6 +318,10 @@ class PymavlinkConnection:
                 self.vehicle.landed_state = int(msg.landed_state)
             elif kind == "HOME_POSITION":
                 self.vehicle.home = True
+            elif kind == "GPS_GLOBAL_ORIGIN":
+                self.vehicle.origin = True
+            elif kind in ("EKF_STATUS_REPORT", "ESTIMATOR_STATUS"):
+                self.vehicle.estimator = (kind, int(msg.flags))
             elif kind == "PARAM_VALUE":
                 self.params_seen[str(msg.param_id)] = float(msg.param_value)
                 self.cond.notify_all()

@@ -10,8 +10,9 @@ Wire protocol (what this driver sends and expects):
   ArduPilot (3). Its ``custom_mode`` gives the flight mode (PX4: main << 16 | sub << 24;
   ArduPilot: the Copter mode number), ``base_mode`` bit 128 armed. Silence for 3 s: link lost.
 * Streams asked with SET_MESSAGE_INTERVAL (511): LOCAL_POSITION_NED and ATTITUDE at 50 Hz,
-  EXTENDED_SYS_STATE at 5 Hz (landed state), HEARTBEAT at 1 Hz; HOME_POSITION with
-  REQUEST_MESSAGE (512) until it arrives. Refusals are logged, not fatal.
+  EXTENDED_SYS_STATE at 5 Hz (landed state), HEARTBEAT at 1 Hz, the estimator's status at 2 Hz
+  (ArduPilot EKF_STATUS_REPORT, PX4 ESTIMATOR_STATUS); HOME_POSITION (and on ArduPilot
+  GPS_GLOBAL_ORIGIN) with REQUEST_MESSAGE (512) until it arrives (:mod:`.pymavlink_ready`).
 * Commands are COMMAND_LONG, resent with ``confirmation`` + 1 after 0.5 s without COMMAND_ACK,
   3 times (as MAVSDK does); IN_PROGRESS extends the wait. A mode or arming counts once a
   heartbeat shows it; 3 heartbeats without it refuse it. A refusal raises
@@ -49,17 +50,16 @@ from companion.adapters.mavlink_names import PX4_AUTO, command_name, result_name
 from companion.adapters.pymavlink_camera import stream_uris
 from companion.adapters.pymavlink_connection import MAV, PymavlinkConnection
 from companion.adapters.pymavlink_params import PymavlinkParams
+from companion.adapters.pymavlink_ready import wait_until_ready
 from companion.adapters.vehicle_link import (
     AutopilotKind,
     CommandRefused,
     LinkLost,
-    NotReady,
     OffboardRejected,
     TelemetrySample,
     VehicleInfo,
     VehicleLink,
 )
-from companion.adapters.vehicle_state import NO_HOME
 from companion.clock import Clock, WallClock
 from companion.core.types import Setpoint
 
@@ -200,52 +200,8 @@ class PymavlinkLink(VehicleLink):
                 timeout=params.mode_confirm_max_s)
             return shown()
 
-    def _request_streams(self) -> None:
-        params = self.params
-        for msg_id, rate in ((MAV.MAVLINK_MSG_ID_LOCAL_POSITION_NED, params.position_rate_hz),
-                             (MAV.MAVLINK_MSG_ID_ATTITUDE, params.attitude_rate_hz),
-                             (MAV.MAVLINK_MSG_ID_EXTENDED_SYS_STATE,
-                              params.extended_state_rate_hz),
-                             (MAV.MAVLINK_MSG_ID_HEARTBEAT, 1.0)):
-            self._command(MAV.MAV_CMD_SET_MESSAGE_INTERVAL, msg_id, 1e6 / rate, wait=False)
-
     def wait_ready(self, timeout_s: float) -> None:
-        """Position, attitude and home; ArduPilot may set home only at arming, so after
-        ``ardupilot_home_wait_s`` with everything else it flies without having seen it."""
-        mavlink = self._mavlink
-        self._request_streams()
-        start = time.monotonic()
-        deadline, next_ask = start + timeout_s, start
-        while True:
-            with mavlink.cond:
-                missing = mavlink.vehicle.missing()
-            if not missing:
-                return
-            now = time.monotonic()
-            if (missing == [NO_HOME] and mavlink.kind is AutopilotKind.ARDUPILOT
-                    and now - start >= self.params.ardupilot_home_wait_s):
-                log.warning("ArduPilot sent no HOME_POSITION: flying without (it sets home "
-                            "when it arms)")
-                return
-            self.ensure_alive()
-            if now >= deadline:
-                raise NotReady(f"{self._kind_name()} on {self.connection!r} not ready after "
-                               f"{timeout_s:.0f} s: {'; '.join(missing)}")
-            if now >= next_ask:  # ask again every second: requests travel on lossy links
-                if not mavlink.vehicle.home:
-                    self._command(MAV.MAV_CMD_REQUEST_MESSAGE, MAV.MAVLINK_MSG_ID_HOME_POSITION,
-                                  wait=False)
-                    self._command(MAV.MAV_CMD_GET_HOME_POSITION, wait=False)  # older stacks
-                if now > start and (mavlink.vehicle.position is None
-                                    or mavlink.vehicle.yaw_rad is None):
-                    self._request_streams()
-                next_ask = now + 1.0
-            with mavlink.cond:
-                mavlink.cond.wait(timeout=0.1)
-
-    def _kind_name(self) -> str:
-        kind = self._mavlink.kind
-        return kind.value if kind else "vehicle"
+        wait_until_ready(self._mavlink, self.params, self._command, self.ensure_alive, timeout_s)
 
     def arm(self) -> None:
         mavlink = self._mavlink

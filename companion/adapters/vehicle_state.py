@@ -13,7 +13,6 @@ from companion.core.types import Telemetry
 log = logging.getLogger(__name__)
 
 LANDED_ON_GROUND = 1  # MAV_LANDED_STATE_ON_GROUND; MAVSDK's LandedState.ON_GROUND too
-NO_HOME = "no HOME_POSITION (home not set)"
 
 
 @dataclass
@@ -26,6 +25,9 @@ class VehicleState:
     roll_pitch_rad: tuple[float, float] = (0.0, 0.0)
     landed_state: int | None = None  # MAV_LANDED_STATE, once the vehicle has sent one
     home: bool = False
+    origin: bool = False  # GPS_GLOBAL_ORIGIN seen: the EKF has its origin (ArduPilot)
+    estimator: tuple[str, int] | None = None  # (EKF_STATUS_REPORT or ESTIMATOR_STATUS, flags)
+    local_position_ok: bool | None = None  # MAVSDK's health, with that driver
     texts: deque[tuple[float, str]] = field(default_factory=lambda: deque(maxlen=50))
     not_finite: int = 0  # position and attitude samples dropped for a NaN or an infinity
     corrupt: int = 0  # packets dropped as not MAVLink: garbage bytes, bad CRC (rx thread)
@@ -60,17 +62,6 @@ class VehicleState:
         tel = Telemetry((pos[0], pos[1], pos[2]), (pos[3], pos[4], pos[5]), yaw, landed,
                         *self.roll_pitch_rad)
         return TelemetrySample(self.position_s, tel)
-
-    def missing(self) -> list[str]:
-        """What the vehicle has not sent yet that flying needs (empty: ready)."""
-        missing = []
-        if self.position is None:
-            missing.append("no LOCAL_POSITION_NED (no local position estimate, or not streamed)")
-        if self.yaw_rad is None:
-            missing.append("no ATTITUDE")
-        if not self.home:
-            missing.append(NO_HOME)
-        return missing
 
     def statustexts(self, since_s: float | None = None) -> list[str]:
         """The STATUSTEXTs (oldest first), those that arrived at or after ``since_s`` if given."""

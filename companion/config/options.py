@@ -75,6 +75,9 @@ SHORTHANDS = (
               "land and give up after this long in the air", _positive),
     Shorthand("--connect-timeout", "runtime.connect_timeout_s", "S",
               "wait this long for the autopilot's heartbeat", _positive),
+    Shorthand("--ready-timeout", "runtime.ready_timeout_s", "S",
+              "wait this long for the autopilot's position estimate, attitude and home, saying "
+              "what is missing as it changes", _positive),
 )
 
 

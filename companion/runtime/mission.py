@@ -108,6 +108,8 @@ class Mission:
     def _run(self) -> Outcome:
         runtime, status = self.runtime, self._status
         try:
+            log.info("waiting up to %.0f s for the autopilot's heartbeat, then up to %.0f s for "
+                     "it to be ready", runtime.connect_timeout_s, runtime.ready_timeout_s)
             info = self.link.connect(runtime.connect_timeout_s)
             status.autopilot = info.autopilot.value
             if self.flight_log is not None:

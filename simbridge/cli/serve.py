@@ -53,6 +53,7 @@ from simbridge.faults.inline import InlineFaults
 from simbridge.faults.link_faults import LinkFaults
 from simbridge.mavlink.ardupilot import ardupilot_persona
 from simbridge.mavlink.camera_component import CameraComponent
+from simbridge.mavlink.estimator_boot import ARDUPILOT_TEXTS, EstimatorBoot
 from simbridge.mavlink.geo import parse_home
 from simbridge.mavlink.link import LinkOpenError, MavlinkLink
 from simbridge.mavlink.persona import Persona
@@ -118,6 +119,11 @@ def add_serve_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--offboard-loss-action", choices=("hold", "land"), default="hold",
                    help="px4: failsafe on setpoint loss (COM_OBL_RC_ACT 0 hold / 4 land)")
     g.add_argument("--seed", type=int, default=0, help="seed of every random choice")
+    g.add_argument("--ready-delay", metavar="S", type=float, default=0.0,
+                   help="no position estimate for S seconds after a client's first message, as "
+                   "a cold SITL: no LOCAL_POSITION_NED or home; ardupilot: EKF_STATUS_REPORT not "
+                   "OK, EKF3's STATUSTEXTs, origin set at S/2 (docs/mavlink.md, 'Waiting for "
+                   "the estimator')")
 
     g = parser.add_argument_group("world and camera")
     add_track_arguments(g)
@@ -227,6 +233,8 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> RealtimeLoop:
         persona = px4_persona(ap, args.home, args.sysid, time.time())
     faults = link_faults_from(args, "link-")
     persona.faults = fault_injection(args, persona.stack)
+    persona.boot = EstimatorBoot(args.ready_delay,
+                                 ARDUPILOT_TEXTS if args.persona == "ardupilot" else ())
     links = []
     for link_id, (conn, profile) in enumerate(_connections(args)):
         inline = None

@@ -190,18 +190,16 @@ def home_position(home: Home, t_s: float) -> mav.MAVLink_home_position_message:
     )
 
 
-def ekf_status_report() -> mav.MAVLink_ekf_status_report_message:
-    flags = (
-        mav.EKF_ATTITUDE
-        | mav.EKF_VELOCITY_HORIZ
-        | mav.EKF_VELOCITY_VERT
-        | mav.EKF_POS_HORIZ_REL
-        | mav.EKF_POS_HORIZ_ABS
-        | mav.EKF_POS_VERT_ABS
-        | mav.EKF_PRED_POS_HORIZ_REL
-        | mav.EKF_PRED_POS_HORIZ_ABS
-    )
+def ekf_status_report(flags: int) -> mav.MAVLink_ekf_status_report_message:
+    """ArduPilot's EKF_STATUS_REPORT with ``flags`` (EKF_STATUS_FLAGS) and small variances."""
     return mav.MAVLink_ekf_status_report_message(flags, 0.01, 0.01, 0.01, 0.01, 0.0)
+
+
+def gps_global_origin(home: Home, t_s: float) -> mav.MAVLink_gps_global_origin_message:
+    """The EKF origin: local (0, 0, 0) is at ``home`` (degE7, mm AMSL)."""
+    return mav.MAVLink_gps_global_origin_message(
+        round(home.lat_deg * 1e7), round(home.lon_deg * 1e7), round(home.alt_amsl_m * 1000.0),
+        time_usec(t_s))
 
 
 def position_target_local_ned(

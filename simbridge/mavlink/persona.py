@@ -27,6 +27,7 @@ from simbridge.autopilot.autopilot import Autopilot
 from simbridge.autopilot.modes import CommandResult, Severity
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.mavlink import messages
+from simbridge.mavlink.estimator_boot import EstimatorBoot
 from simbridge.mavlink.fault_injection import IGNORE, FaultInjection
 from simbridge.mavlink.geo import Home
 from simbridge.mavlink.messages import Message, Reply
@@ -48,7 +49,7 @@ STREAMABLE = frozenset({
     M.MAVLINK_MSG_ID_VFR_HUD, M.MAVLINK_MSG_ID_TIMESYNC,
     M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED, M.MAVLINK_MSG_ID_BATTERY_STATUS,
     M.MAVLINK_MSG_ID_EXTENDED_SYS_STATE, M.MAVLINK_MSG_ID_HOME_POSITION,
-    M.MAVLINK_MSG_ID_EKF_STATUS_REPORT,
+    M.MAVLINK_MSG_ID_EKF_STATUS_REPORT, M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN,
 })  # fmt: skip
 
 Handler = Callable[[float, CommandArgs], tuple[int, list[Message]]]
@@ -82,6 +83,7 @@ class Persona:
         self._schedules: dict[str, StreamSchedule] = {}
         self.bad_commands = 0  # commands answered FAILED for parameters no handler could use
         self.faults = FaultInjection(())  # faults on purpose (simbridge serve --autopilot-fault)
+        self.boot = EstimatorBoot()  # a slow estimator at boot (simbridge serve --ready-delay)
 
     @property
     def name(self) -> str:
@@ -123,6 +125,8 @@ class Persona:
         """STATUSTEXT from the autopilot's events and the persona's own notes, oldest first."""
         for ev in self.ap.pop_events():
             self.say(t_s, ev.severity, ev.text, repeat=True)
+        for text in self.boot.due_texts(t_s):
+            self.say(t_s, Severity.INFO, text)
         return self._status.pop()
 
     def say(self, t_s: float, severity: Severity | int, text: str, repeat: bool = False) -> None:
@@ -131,7 +135,7 @@ class Persona:
 
     def stream_message(self, msg_id: int, t_s: float, tel: VehicleTelemetry) -> Message | None:
         """One telemetry message by id, from the snapshot ``tel``; None if there is nothing."""
-        if self.faults.withholds(msg_id, t_s):
+        if self.faults.withholds(msg_id, t_s) or self.boot.withholds(msg_id, t_s):
             return None
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
             return messages.attitude(tel)
@@ -156,7 +160,9 @@ class Persona:
         if msg_id == M.MAVLINK_MSG_ID_HOME_POSITION:
             return messages.home_position(self.home, t_s)
         if msg_id == M.MAVLINK_MSG_ID_EKF_STATUS_REPORT:
-            return messages.ekf_status_report()
+            return messages.ekf_status_report(self.boot.ekf_flags(t_s))
+        if msg_id == M.MAVLINK_MSG_ID_GPS_GLOBAL_ORIGIN:
+            return messages.gps_global_origin(self.home, t_s) if self.boot.origin_set(t_s) else None
         if msg_id == M.MAVLINK_MSG_ID_TIMESYNC:
             return M.MAVLink_timesync_message(0, int(t_s * 1e9))  # our request; clients answer
         if msg_id == M.MAVLINK_MSG_ID_POSITION_TARGET_LOCAL_NED:
@@ -171,6 +177,7 @@ class Persona:
     def handle(self, t_s: float, msg: Message, reply: Reply, link_name: str) -> None:
         """Serve one received message (already routed to the autopilot component)."""
         kind = msg.get_type()
+        self.boot.heard(t_s)
         if kind in ("COMMAND_LONG", "COMMAND_INT"):
             self._on_command(t_s, msg, reply, link_name)
         elif kind == "SET_POSITION_TARGET_LOCAL_NED":
@@ -282,6 +289,8 @@ class Persona:
         return CommandResult.ACCEPTED, [self.stack.autopilot_version(self.sysid)]
 
     def _cmd_get_home(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
+        if self.boot.withholds(M.MAVLINK_MSG_ID_HOME_POSITION, t_s):
+            return CommandResult.FAILED, []  # no home before a position
         return CommandResult.ACCEPTED, [messages.home_position(self.home, t_s)]
 
     def _cmd_interval(self, t_s: float, c: CommandArgs) -> tuple[int, list[Message]]:
