@@ -63,6 +63,7 @@ log = logging.getLogger(__name__)
 
 TELEMETRY_RATE_HZ = 50.0  # position and attitude; as the pymavlink driver asks
 _LANDED_RATE_HZ = 5.0  # PX4's default EXTENDED_SYS_STATE rate
+_MODE_SHOWN_S = 3.0  # MAVSDK stops its setpoints if OFFBOARD does not show within 3 s
 
 
 def mavsdk_url(connection: str) -> str:
@@ -242,7 +243,15 @@ class MavsdkLink(VehicleLink):
         log.info("taking off to %.2f m", altitude_m)
 
     def start_offboard(self) -> None:
+        """Start offboard and wait for the heartbeat to show it (PX4's 1 Hz heartbeat shows a
+        switch up to a second after its ACK, docs/mavlink.md)."""
         self._do("offboard start", self._offboard.start, error=OffboardRejected)
+        deadline = self._clock.now() + _MODE_SHOWN_S
+        while not self.in_offboard():
+            if self._clock.now() >= deadline:
+                raise OffboardRejected("offboard start", "accepted, but the heartbeat still "
+                                       f"shows {self._mode} after {_MODE_SHOWN_S:.0f} s")
+            self._clock.sleep(0.02)
         log.info("offboard started")
 
     def send_setpoint(self, setpoint: Setpoint) -> None:

@@ -8,6 +8,7 @@ from collections.abc import Callable
 
 from companion.adapters.vehicle_link import CommandRefused, LinkError, LinkLost, OffboardRejected
 from companion.core.types import Decision, MissionState, Telemetry
+from companion.runtime.background import BackgroundCommand
 from companion.runtime.context import FlightContext
 from companion.runtime.outcome import ExitCode, Outcome
 
@@ -57,6 +58,7 @@ class Flight:
         self.last_tick_s: float | None = None
         self.grace_until_s = -1.0  # after a stall of this process: let the link catch up
         self.stale_since_s: float | None = None  # position telemetry late since (clock s)
+        self.offboard_request: BackgroundCommand | None = None  # the switch, while it waits
 
     def fly(self) -> Outcome:
         """Tick every planner period, and at once when a frame arrives (off the schedule)."""
@@ -194,8 +196,16 @@ class Flight:
         return None
 
     def _start_offboard(self, now: float) -> Outcome | None:
+        """Ask for offboard control on a thread of its own and enter it once the autopilot shows
+        it: meanwhile the loop keeps stepping the pilot and the stream keeps its pace."""
+        if self.offboard_request is None:  # its answer is looked at from the next tick on
+            self.offboard_request = BackgroundCommand("offboard", self.link.start_offboard)
+            return None
+        if not self.offboard_request.done():
+            return None
+        request, self.offboard_request = self.offboard_request, None
         try:
-            self.link.start_offboard()
+            request.result()
         except OffboardRejected as exc:
             return self._trouble(now, ExitCode.OFFBOARD_REJECTED, str(exc))
         except LinkLost as exc:

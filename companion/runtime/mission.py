@@ -102,6 +102,9 @@ class Mission:
                 self._source.close()
             self.link.close()
         outcome.stream = self.streamer.stats()
+        if self.streamer.sent:
+            log.info("setpoint stream: %d sent, longest gap between two %.0f ms",
+                     self.streamer.sent, 1000 * self.streamer.gap_max_s)
         log.info("%s", outcome.summary_line())
         return outcome
 

@@ -24,7 +24,8 @@ class SetpointStreamer:
     Its own thread keeps the stream steady while the mission thread waits on a command's ACK
     (PX4 falls out of OFFBOARD after 1 s without setpoints). A setpoint planned on a new frame
     does not wait for the next period: it is sent at once, from the caller's thread. The
-    streamer measures the stream's intervals and the frame-to-setpoint latency. It is the last
+    streamer measures the stream's intervals, its longest gap between two setpoints sent (from
+    either thread, while it streams) and the frame-to-setpoint latency. It is the last
     gate before the wire: a setpoint that is not finite is never sent (the previous one stays).
     """
 
@@ -40,6 +41,8 @@ class SetpointStreamer:
         self.refused = 0  # setpoints that were not finite
         self.first_sent_s: float | None = None
         self.intervals_s: list[float] = []
+        self.gap_max_s = 0.0  # longest time between two setpoints sent while streaming
+        self._last_sent_s: float | None = None  # None: not streaming since the last start
         self.latencies_s: list[float] = []
 
     @property
@@ -63,9 +66,16 @@ class SetpointStreamer:
             self._link.send_setpoint(setpoint)
         except LinkError as exc:
             log.debug("setpoint not sent: %s", exc)
+            return
+        now = self._clock.now()
+        with self._lock:
+            if self._last_sent_s is not None:
+                self.gap_max_s = max(self.gap_max_s, now - self._last_sent_s)
+            self._last_sent_s = now
 
     def start(self) -> None:
         if self._thread is None:
+            self._last_sent_s = None  # a gap while stopped is not the stream's
             self._stop.clear()
             self._thread = threading.Thread(target=self._loop, name="setpoints", daemon=True)
             self._thread.start()
@@ -105,6 +115,7 @@ class SetpointStreamer:
             "setpoint_interval_mean_s": float(np.mean(intervals)) if intervals else None,
             "setpoint_interval_std_s": float(np.std(intervals)) if intervals else None,
             "setpoint_interval_max_s": max(intervals) if intervals else None,
+            "setpoint_gap_max_s": self.gap_max_s if self.sent else None,
             "frame_to_setpoint_median_s": _percentile(self.latencies_s, 50),
             "frame_to_setpoint_p99_s": _percentile(self.latencies_s, 99),
         }

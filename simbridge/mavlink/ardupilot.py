@@ -88,6 +88,7 @@ class ArduPilotStack:
         M.MAV_FRAME_BODY_OFFSET_NED,
     })
     velocity_per_axis = False
+    heartbeat_on_change = True  # ArduPilot sends one at once on a mode change
 
     def __init__(self, initial_stream_rate_hz: float = 0.0) -> None:
         self._hold_mode = STABILIZE  # ArduCopter boots in STABILIZE

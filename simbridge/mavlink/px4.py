@@ -113,6 +113,7 @@ class Px4Stack:
     force_disarm_magic = 21196  # PX4/MAVSDK force-disarm magic number
     set_position_frames = frozenset({M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_NED})
     velocity_per_axis = True
+    heartbeat_on_change = False  # PX4's HEARTBEAT is a constant 1 Hz
 
     def __init__(self) -> None:
         self._hold_mode = MODE_OF[FlightMode.HOLD]  # shown while holding: AUTO.LOITER or

@@ -4,8 +4,9 @@
 system, or to a component we do not have, it is dropped; to the camera (compid 100, or a
 broadcast camera request) it goes to the :class:`CameraComponent`; everything else to the
 persona. Replies go back on the link the request came in on, from the answering component.
-:meth:`MavlinkServer.emit` sends the 1 Hz heartbeats (and one at once when the armed state or the
-mode changes, so a client sees a switch without waiting up to a second), STATUSTEXT, and every
+:meth:`MavlinkServer.emit` sends the 1 Hz heartbeats (and, as ArduPilot does, one at once when
+the armed state or the mode changes; PX4 does not, so a switch shows up to a second later:
+``FlightStack.heartbeat_on_change``), STATUSTEXT, and every
 link's due telemetry; a persona rebooting on purpose sends and hears nothing. Both take the
 simulated time; neither blocks. With signing on, the links
 refuse every unsigned or wrongly signed packet before it is routed (:mod:`simbridge.mavlink.link`).
@@ -135,7 +136,8 @@ class MavlinkServer:
             persona.pop_broadcasts(t_s)  # what it would have said is lost with the reboot
             return
         state = persona.heartbeat_fields()
-        if t_s >= self._next_heartbeat_s or state != self._last_state:
+        changed = state != self._last_state and persona.stack.heartbeat_on_change
+        if t_s >= self._next_heartbeat_s or changed:
             self._broadcast(persona.heartbeat(), AUTOPILOT_COMPID)
             if self.camera is not None and t_s >= self._next_heartbeat_s:
                 self._broadcast(self.camera.heartbeat(), self.camera.compid)

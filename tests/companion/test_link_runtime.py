@@ -69,6 +69,20 @@ def test_mission_sequence_streams_before_offboard_and_lands_disarmed() -> None:
     assert "landed on the marker" in out.summary_line()
 
 
+def test_the_loop_keeps_its_pace_while_the_offboard_switch_waits_for_the_heartbeat() -> None:
+    """PX4 shows OFFBOARD in its next 1 Hz heartbeat: while the switch waits, the pilot is still
+    stepped (the setpoints keep moving, not one repeated) and the stream keeps its 50 Hz."""
+    link = link_with(Faults(offboard_shown_after_s=0.6))
+    out = fly(link)
+    assert out.code is ExitCode.OK, out.summary_line()
+    asked_s = next(t for t, n in link.calls if n == "start_offboard")
+    waiting = [sp.north_m for t, sp in link.setpoints if asked_s < t < asked_s + 0.6]
+    assert len(waiting) >= 25  # 50 Hz
+    assert len(set(waiting)) >= 20, "the loop stalled: the same setpoint over and over"
+    assert out.stream["setpoint_gap_max_s"] is not None
+    assert out.stream["setpoint_gap_max_s"] <= 1 / 50 + 1e-6
+
+
 def test_offboard_refused_lands_and_exits_7_with_the_reason() -> None:
     link = link_with(Faults(refuse_offboard=True))
     out = fly(link)

@@ -34,9 +34,10 @@ def test_px4_heartbeat_shows_mode_and_arming_as_px4_encodes_them() -> None:
     assert sim.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
     assert sim.command(mav.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7) == 0
     beats = [m for m in sim.link.sent if m.get_type() == "HEARTBEAT"]
-    assert beats and beats[-1].custom_mode == AUTO_TAKEOFF, "mode change not sent at once"
-    assert beats[-1].base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
-    sim.run(3.0)
+    assert all(b.custom_mode != AUTO_TAKEOFF for b in beats), "PX4 has no heartbeat at a switch"
+    hb = sim.heartbeat()  # the next 1 Hz one shows it
+    assert hb.custom_mode == AUTO_TAKEOFF and hb.base_mode & mav.MAV_MODE_FLAG_SAFETY_ARMED
+    sim.run(2.0)
     assert sim.heartbeat().custom_mode == AUTO_LOITER  # PX4: after take-off, Hold
     assert sim.command(mav.MAV_CMD_NAV_LAND) == 0
     assert sim.heartbeat().custom_mode == AUTO_LAND
@@ -135,7 +136,7 @@ def test_setpoint_loss_triggers_failsafe_with_statustext() -> None:
     assert sim.command(mav.MAV_CMD_DO_SET_MODE, 1, 6) == 0
     sim.stream_setpoints(1.0, (0.0, 0.0, -0.5))
     sim.link.sent = []
-    sim.run(1.5)  # silence longer than COM_OF_LOSS_T = 1 s
+    sim.run(2.5)  # silence longer than COM_OF_LOSS_T = 1 s, and the next 1 Hz heartbeat
     assert any("Failsafe" in t for t in sim.texts()), sim.texts()
     beats = [m for m in sim.link.sent if m.get_type() == "HEARTBEAT" and m.get_srcComponent() == 1]
     assert beats[-1].custom_mode == AUTO_LOITER

@@ -30,6 +30,7 @@ class Faults:
     telemetry_gap_s: tuple[float, float] | None = None  # (from, to) s after take-off: no samples
     wait_ready_error: Exception | None = None  # what wait_ready raises (NotReady, NoHeartbeat)
     takeoff_ack_lost: bool = False  # takes off, but the resent NAV_TAKEOFF is DENIED after 0.5 s
+    offboard_shown_after_s: float = 0.0  # start_offboard returns this late (PX4's 1 Hz heartbeat)
 
 
 @dataclass
@@ -130,6 +131,9 @@ class FakeVehicleLink(vl.VehicleLink):
         if self.faults.refuse_offboard or len(recent) < 3:
             raise vl.OffboardRejected("DO_SET_MODE OFFBOARD", "TEMPORARILY_REJECTED",
                                       "Offboard refused: no setpoint stream")
+        if self.faults.offboard_shown_after_s > 0:
+            self.clock.sleep(self.faults.offboard_shown_after_s)
+            now = self.clock.now()
         self.mode, self._offboard_s = "OFFBOARD", now
 
     def send_setpoint(self, setpoint: Setpoint) -> None:
