@@ -50,6 +50,7 @@ from simbridge.follow.bridge import (
 )
 from simbridge.follow.pose import TimingParams
 from simbridge.follow.telemetry import RequestParams
+from simbridge.follow.truth import TruthParams
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.link import LinkOpenError, MavlinkLink
 from simbridge.realtime.video import VideoError
@@ -76,6 +77,10 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--telemetry-rate", metavar="HZ", type=positive_arg, default=r.rate_hz,
                    help="rate asked for LOCAL_POSITION_NED and ATTITUDE (SET_MESSAGE_INTERVAL; "
                    "REQUEST_DATA_STREAM too for ArduPilot)")
+    g.add_argument("--truth-wait", metavar="S", type=finite_arg, default=TruthParams().wait_s,
+                   help="render from the simulator's ground truth (PX4 SIH HIL_STATE_QUATERNION, "
+                   "ArduPilot SITL SIM_STATE), from the estimate only if none comes within S "
+                   "seconds; 0: the estimate, never asking")
     g.add_argument("--sysid", type=mavlink_id_arg, default=None,
                    help="system id of the camera component (default: the vehicle's)"
                    "%(default).0s")
@@ -155,6 +160,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> FollowBridge:
     params = FollowParams(
         timing=TimingParams(max_gap_s=args.max_gap, max_extrapolation_s=args.max_extrapolation),
         requests=RequestParams(rate_hz=args.telemetry_rate),
+        truth=TruthParams(wait_s=args.truth_wait, rate_hz=args.telemetry_rate),
         origin_ne_m=args.offset, yaw_rad=math.radians(args.yaw), floor_down_m=args.floor_down,
         compid=args.compid, sysid=args.sysid,
     )

@@ -46,6 +46,7 @@ from simbridge.follow.telemetry import (
     attitude_sample,
     position_sample,
 )
+from simbridge.follow.truth import GroundTruth, TruthParams, truth_message_of
 from simbridge.mavlink.camera_component import CameraComponent, is_camera_command
 from simbridge.mavlink.messages import Message
 from simbridge.sensors.camera import Camera, RenderError
@@ -89,6 +90,7 @@ class FollowParams:
 
     timing: TimingParams = field(default_factory=TimingParams)
     requests: RequestParams = field(default_factory=RequestParams)
+    truth: TruthParams = field(default_factory=TruthParams)  # the SITL's ground truth
     # Track's (0, 0) in the vehicle's local frame, m; None: where the vehicle is at start.
     origin_ne_m: tuple[float, float] | None = None
     yaw_rad: float = 0.0  # the track's north axis, clockwise from local north
@@ -156,6 +158,8 @@ class FollowBridge:
         self.vehicle: tuple[int, int] | None = None
         self.autopilot = "autopilot"
         self.placement: TrackPlacement | None = None
+        self.truth: GroundTruth | None = None  # from the vehicle's first HEARTBEAT
+        self._source: PoseEstimator | None = None  # the one frames are rendered from
         if params.origin_ne_m is not None:
             self.placement = TrackPlacement(params.origin_ne_m, params.yaw_rad,
                                             params.floor_down_m)
@@ -207,7 +211,10 @@ class FollowBridge:
         pos_hz, att_hz = self.estimator.rate_hz(now)
         rates = {POSITION_ID: pos_hz, ATTITUDE_ID: att_hz}
         if not self._vehicle_silent:  # asking a silent vehicle proves nothing about rates
-            for m in self.requester.due(now, self.vehicle, rates):
+            # the truth's requests after the estimate's: their ACKs come in that order
+            assert self.truth is not None
+            for m in [*self.requester.due(now, self.vehicle, rates),
+                      *self.truth.requests_due(now, self.vehicle)]:
                 self.stats.stream_requests += 1
                 self.link.send(m, self.params.compid)
         self._frames(now)
@@ -225,6 +232,8 @@ class FollowBridge:
             return
         if self.vehicle is None:
             return
+        if src == self.vehicle and self.truth is not None:
+            self.truth.on_message(now, msg)
         if src == self.vehicle and kind in _TELEMETRY:
             p = position_sample(msg)
             if p is not None:
@@ -261,6 +270,8 @@ class FollowBridge:
             self.autopilot = _AUTOPILOT_NAMES.get(int(msg.autopilot),
                                                   f"autopilot type {msg.autopilot}")
             self.requester.ardupilot = msg.autopilot == M.MAV_AUTOPILOT_ARDUPILOTMEGA
+            self.truth = GroundTruth(self.params.truth, self.params.timing, self.period_s,
+                                     truth_message_of(self.requester.ardupilot), now)
             if self._sysid is None:
                 self._sysid = src[0]
             self.link.set_sysid(self._sysid)
@@ -292,9 +303,10 @@ class FollowBridge:
 
     def _deliver(self, t_capture: float, now: float) -> None:
         try:
+            source = self._pose_source(now)
             if self.placement is None:
-                self.placement = self._place_track()
-            pose = self.estimator.pose_at(t_capture)
+                self.placement = self._place_track(source)
+            pose = source.pose_at(t_capture)
             position, rotation = self.placement.to_track(pose.position_ned_m,
                                                          pose.rotation_body_to_ned())
             frame = self.camera.render(position, rotation)
@@ -317,8 +329,23 @@ class FollowBridge:
             self._withheld_since = None
             self._withheld_kind = None
 
-    def _place_track(self) -> TrackPlacement:
-        first = self.estimator.newest_position()
+    def _pose_source(self, now: float) -> PoseEstimator:
+        """The simulator's ground truth once it arrives, the estimate if none came in time."""
+        assert self.truth is not None
+        truth = self.truth.uses_truth(now)
+        if truth is None:
+            raise NoTelemetryError(f"waiting up to {self.params.truth.wait_s:g} s for the "
+                                   f"simulator's ground truth ({self.truth.name})")
+        source = self.truth.estimator if truth else self.estimator
+        if source is not self._source:
+            log.info("rendering from %s", f"the simulator's ground truth ({self.truth.name})"
+                     if truth else f"the autopilot's estimate: no {self.truth.name} within "
+                     f"{self.params.truth.wait_s:g} s")
+            self._source = source
+        return source
+
+    def _place_track(self, source: PoseEstimator) -> TrackPlacement:
+        first = source.newest_position()
         if first is None:
             raise NoTelemetryError("waiting for the vehicle's first position to place the track "
                               "under it")

@@ -89,6 +89,7 @@ class ArduPilotStack:
     })
     velocity_per_axis = False
     heartbeat_on_change = True  # ArduPilot sends one at once on a mode change
+    truth_message_id = M.MAVLINK_MSG_ID_SIM_STATE  # SITL's ground truth
 
     def __init__(self, initial_stream_rate_hz: float = 0.0) -> None:
         self._hold_mode = STABILIZE  # ArduCopter boots in STABILIZE

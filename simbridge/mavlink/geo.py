@@ -39,6 +39,14 @@ class Home:
         )
         return lat, lon, self.alt_amsl_m - down_m
 
+    def to_local(self, lat_deg: float, lon_deg: float, alt_amsl_m: float
+                 ) -> tuple[float, float, float]:
+        """(north_m, east_m, down_m) of a global point: the inverse of :meth:`to_global`."""
+        north = math.radians(lat_deg - self.lat_deg) * EARTH_RADIUS_M
+        east = (math.radians(lon_deg - self.lon_deg)
+                * EARTH_RADIUS_M * math.cos(math.radians(self.lat_deg)))
+        return north, east, self.alt_amsl_m - alt_amsl_m
+
 
 def parse_home(text: str) -> Home:
     """``"LAT,LON,ALT"`` (degrees, degrees, metres AMSL) as a :class:`Home`."""

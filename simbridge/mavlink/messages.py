@@ -190,6 +190,26 @@ def home_position(home: Home, t_s: float) -> mav.MAVLink_home_position_message:
     )
 
 
+def hil_state_quaternion(truth: VehicleTelemetry, home: Home
+                         ) -> mav.MAVLink_hil_state_quaternion_message:
+    """The true state as PX4 SIH streams it (lat/lon degE7, alt mm AMSL, velocity cm/s)."""
+    lat, lon, alt = home.to_global(*truth.position_ned_m)
+    vn, ve, vd = truth.velocity_ned_m_s
+    return mav.MAVLink_hil_state_quaternion_message(
+        time_usec(truth.t_s), truth.quaternion, *truth.body_rates_rad_s, round(lat * 1e7),
+        round(lon * 1e7), round(alt * 1000.0), _clamp16(vn * 100.0), _clamp16(ve * 100.0),
+        _clamp16(vd * 100.0), 0, 0, 0, 0, 0)
+
+
+def sim_state(truth: VehicleTelemetry, home: Home) -> mav.MAVLink_sim_state_message:
+    """The true state as ArduPilot SITL streams it (lat/lon in degrees and degE7, alt m AMSL)."""
+    lat, lon, alt = home.to_global(*truth.position_ned_m)
+    return mav.MAVLink_sim_state_message(
+        *truth.quaternion, truth.roll_rad, truth.pitch_rad, truth.yaw_rad, 0.0, 0.0, 0.0,
+        *truth.body_rates_rad_s, lat, lon, alt, 0.0, 0.0, *truth.velocity_ned_m_s,
+        round(lat * 1e7), round(lon * 1e7))
+
+
 def ekf_status_report(flags: int) -> mav.MAVLink_ekf_status_report_message:
     """ArduPilot's EKF_STATUS_REPORT with ``flags`` (EKF_STATUS_FLAGS) and small variances."""
     return mav.MAVLink_ekf_status_report_message(flags, 0.01, 0.01, 0.01, 0.01, 0.0)

@@ -105,7 +105,8 @@ class Persona:
         """The stream schedule of one link (created with the persona's defaults)."""
         sched = self._schedules.get(link_name)
         if sched is None:
-            sched = StreamSchedule(self.stack.default_rates_hz(profile), STREAMABLE)
+            sched = StreamSchedule(self.stack.default_rates_hz(profile),
+                                   STREAMABLE | {self.stack.truth_message_id})
             self._schedules[link_name] = sched
         return sched
 
@@ -139,6 +140,11 @@ class Persona:
             return None
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE:
             return messages.attitude(tel)
+        if msg_id == self.stack.truth_message_id:  # the simulator's truth, not the estimate
+            truth = self.ap.ground_truth()
+            if msg_id == M.MAVLINK_MSG_ID_SIM_STATE:
+                return messages.sim_state(truth, self.home)
+            return messages.hil_state_quaternion(truth, self.home)
         if msg_id == M.MAVLINK_MSG_ID_ATTITUDE_QUATERNION:
             return messages.attitude_quaternion(tel)
         if msg_id == M.MAVLINK_MSG_ID_LOCAL_POSITION_NED:

@@ -114,6 +114,7 @@ class Px4Stack:
     set_position_frames = frozenset({M.MAV_FRAME_LOCAL_NED, M.MAV_FRAME_BODY_NED})
     velocity_per_axis = True
     heartbeat_on_change = False  # PX4's HEARTBEAT is a constant 1 Hz
+    truth_message_id = M.MAVLINK_MSG_ID_HIL_STATE_QUATERNION  # SIH's ground truth
 
     def __init__(self) -> None:
         self._hold_mode = MODE_OF[FlightMode.HOLD]  # shown while holding: AUTO.LOITER or

@@ -63,6 +63,7 @@ class FlightStack(Protocol):
     set_position_frames: frozenset[int]  # SET_POSITION_TARGET_LOCAL_NED frames flown
     velocity_per_axis: bool  # its type_mask's velocity bits read one by one (PX4), or all three
     # or none (ArduPilot) (simbridge.mavlink.position_target)
+    truth_message_id: int  # the ground truth its SITL streams when asked (docs/sitl.md)
     heartbeat_on_change: bool  # a HEARTBEAT at once on a mode or arming change (ArduPilot), or
     # only the 1 Hz one (PX4) (docs/mavlink.md, 'Waiting for the estimator')
 

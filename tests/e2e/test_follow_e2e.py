@@ -105,6 +105,9 @@ def test_companion_flies_an_ardupilot_vehicle_with_the_bridge_camera(procs: Proc
     assert "connected to ArduPilot" in run.log(), _logs(run.log(), sim, bridge)
     log = bridge.log()
     assert "following the ArduPilot vehicle 1/1" in log
+    # the persona offers its truth as ArduPilot SITL does: frames are rendered from it
+    assert "rendering from the simulator's ground truth (SIM_STATE)" in log
+    assert "serving frames (pose from SIM_STATE + SIM_STATE)" in log
     assert "not serving frames" not in log.split("serving frames (pose from")[1], (
         "frames were withheld during the flight" + _logs(run.log(), sim, bridge))
 
@@ -166,6 +169,8 @@ def test_frozen_telemetry_stops_fresh_frames_and_the_companion_holds_then_lands(
                         ("--gcs", f"udpout:127.0.0.1:{relay.port}"))
     bridge = start_bridge(procs, f"udpin:127.0.0.1:{bridge_port}", track)
     assert "following the PX4 vehicle 1/1" in bridge.log()
+    assert "serving frames (pose from HIL_STATE_QUATERNION + HIL_STATE_QUATERNION)" in (
+        bridge.log())  # PX4 SIH's truth, as the PX4 persona offers it
     proc, out, err, summary = procs.start_companion("--connect", sim.connect,
                                                     "--camera", bridge.url)
     wait_for_line(err, IN_OFFBOARD, proc)

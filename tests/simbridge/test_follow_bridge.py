@@ -23,7 +23,9 @@ from simbridge.follow.bridge import (
     FollowParams,
     VehicleLinkLostError,
 )
+from simbridge.follow.truth import TruthParams
 from simbridge.mavlink.camera_component import CameraComponent
+from simbridge.mavlink.geo import Home
 from simbridge.mavlink.link import MavlinkLink
 from simbridge.sensors.camera import Camera, CameraParams
 from simbridge.world.floor import FloorMap
@@ -41,6 +43,7 @@ class Rig:
 
     def __init__(self, latency_s: float = 0.05, **params: object) -> None:
         params.setdefault("origin_ne_m", (0.0, 0.0))
+        params.setdefault("truth", TruthParams(wait_s=0.0))  # the estimate, unless a test asks
         self.link = LoopbackLink("fake:link", peer=(7, 1), sysid=0)
         self.frames: list[tuple[float, NDArray[np.uint8]]] = []
         cam = CameraParams(rate_hz=5.0, latency_s=latency_s)
@@ -54,6 +57,7 @@ class Rig:
         )
         self.position = (0.3, 0.0, -1.1)  # over the first strip
         self.telemetry = True
+        self.true_position: tuple[float, float, float] | None = None  # SIM_STATE's, if sent
 
     def heartbeat(self) -> None:
         self.link.inject(M.MAVLink_heartbeat_message(
@@ -72,12 +76,28 @@ class Rig:
                 n, e, d = self.position
                 self.link.inject(M.MAVLink_local_position_ned_message(ms, n, e, d, 0, 0, 0))
                 self.link.inject(M.MAVLink_attitude_message(ms, 0, 0, 0, 0, 0, 0))
+                if self.true_position is not None:
+                    self.link.inject(_sim_state(self.true_position))
+            if self.true_position is not None and k % round(1.0 / step_s) == 100:  # at 0.5 s
+                lat, lon, alt = HOME.to_global(0.0, 0.0, 0.0)
+                self.link.inject(M.MAVLink_home_position_message(
+                    round(lat * 1e7), round(lon * 1e7), round(alt * 1e3), 0, 0, 0,
+                    (1, 0, 0, 0), 0, 0, 0))
             self.bridge.step(clock.now())
             clock.sleep(step_s)
 
     def sent_to_autopilot(self) -> list[M.MAVLink_message]:
         return [m for m in self.link.sent
                 if getattr(m, "target_system", None) == 7 and m.target_component == 1]
+
+
+HOME = Home()
+
+
+def _sim_state(ned: tuple[float, float, float]) -> M.MAVLink_message:
+    lat, lon, alt = HOME.to_global(*ned)
+    return M.MAVLink_sim_state_message(1, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, 0, lat, lon, alt,
+                                       0, 0, 0, 0, 0, round(lat * 1e7), round(lon * 1e7))
 
 
 @pytest.fixture
@@ -213,3 +233,33 @@ def test_the_vehicle_closing_a_tcp_link_is_an_error_not_a_silent_loop() -> None:
             for _ in range(50):
                 link.poll()
         link.close()
+
+
+def test_frames_are_rendered_from_the_simulators_truth_when_it_differs_from_the_estimate(
+        caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.INFO, "simbridge.follow.bridge")
+    rig = Rig(truth=TruthParams())
+    rig.true_position = (5.0, 5.0, -1.1)  # the estimate says over the strip; truth: 5 m off
+    rig.run(2.0)
+    assert rig.frames and all(_red_fraction(f) == 0.0 for _, f in rig.frames)
+    assert "rendering from the simulator's ground truth (SIM_STATE)" in caplog.text
+    assert "serving frames (pose from SIM_STATE + SIM_STATE)" in caplog.text
+    asked = [(m.command, m.param1) for m in rig.sent_to_autopilot()
+             if m.get_type() == "COMMAND_LONG"]
+    assert (M.MAV_CMD_SET_MESSAGE_INTERVAL, M.MAVLINK_MSG_ID_SIM_STATE) in asked
+    assert (M.MAV_CMD_REQUEST_MESSAGE, M.MAVLINK_MSG_ID_HOME_POSITION) in asked
+    rig.true_position = (0.3, 0.0, -1.1)  # the truth over the strip: now it is seen
+    rig.run(1.0)
+    assert _red_fraction(rig.frames[-1][1][50:70, 74:86]) > 0.9
+
+
+def test_without_truth_the_bridge_waits_then_renders_from_the_estimate(
+        caplog: pytest.LogCaptureFixture) -> None:
+    caplog.set_level(logging.INFO, "simbridge.follow.bridge")
+    rig = Rig(truth=TruthParams(wait_s=3.0))
+    rig.run(2.5)
+    assert rig.frames == []  # still waiting for a truth
+    assert "waiting up to 3 s for the simulator's ground truth (SIM_STATE)" in caplog.text
+    rig.run(1.5)
+    assert rig.frames and _red_fraction(rig.frames[-1][1][50:70, 74:86]) > 0.9
+    assert ("rendering from the autopilot's estimate: no SIM_STATE within 3 s" in caplog.text)
