@@ -15,7 +15,7 @@ class RuntimeParams:
     takeoff_done_margin_m: float = 0.1  # take-off counts as done within this of its altitude
     connect_timeout_s: float = 10.0  # ours
     ready_timeout_s: float = 90.0  # position estimate, attitude, home: a cold ArduPilot SITL
-    # publishes LOCAL_POSITION_NED about 41 s after boot (docs/sitl.md); ours
+    # publishes LOCAL_POSITION_NED 41-42 s after boot (docs/mavlink.md); ours
     camera_timeout_s: float = 5.0  # discovery, and the first frame; ours
     takeoff_timeout_s: float = 20.0  # ours; a 1.1 m climb takes a few seconds
     telemetry_timeout_s: float = 0.5  # no position for this long: hold where it was; ours

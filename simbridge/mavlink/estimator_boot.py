@@ -26,7 +26,7 @@ EKF_READY_FLAGS: int = (M.EKF_ATTITUDE | M.EKF_VELOCITY_HORIZ | M.EKF_VELOCITY_V
                    | M.EKF_PRED_POS_HORIZ_REL | M.EKF_PRED_POS_HORIZ_ABS)
 EKF_BOOT_FLAGS: int = M.EKF_ATTITUDE | M.EKF_CONST_POS_MODE  # aligned, no position yet
 ORIGIN_AT = 0.5  # share of the delay after which the EKF sets its origin (ArduPilot SITL: 19 s
-# of 41 s, docs/sitl.md)
+# of 41 s, docs/mavlink.md)
 # (share of the delay, text) of EKF3 on ArduPilot SITL, in the order it says them
 ARDUPILOT_TEXTS = ((0.0, "EKF3 IMU0 initialised"), (0.05, "EKF3 IMU0 tilt alignment complete"),
                    (0.1, "EKF3 IMU0 MAG0 initial yaw alignment complete"),
