@@ -17,8 +17,7 @@ from companion.adapters.vehicle_state import VehicleState
 log = logging.getLogger(__name__)
 
 # EKF_STATUS_FLAGS and ESTIMATOR_STATUS_FLAGS share their bits 0-9 (docs/mavlink.md)
-_ATTITUDE, _VELOCITY_HORIZ, _POS_HORIZ_REL, _POS_HORIZ_ABS = 1, 2, 8, 16
-_POS_VERT_ABS, _CONST_POS_MODE = 32, 128
+_ATTITUDE, _POS_HORIZ_REL, _POS_HORIZ_ABS, _CONST_POS_MODE = 1, 8, 16, 128
 NO_POSITION = "no position (no LOCAL_POSITION_NED yet)"
 NO_ORIGIN = "EKF origin not set (no GPS_GLOBAL_ORIGIN yet)"
 NO_HOME = "no HOME_POSITION (home not set)"
@@ -27,7 +26,10 @@ READY_HINT = ("; a cold SITL can take a minute: wait longer with --ready-timeout
 
 
 def estimator_problem(flags: int) -> str | None:
-    """What estimator status ``flags`` say is missing for a position; None when nothing is."""
+    """What estimator status ``flags`` say is missing for a position to fly on (an attitude, a
+    horizontal position, not the constant-position mode of an estimator without GPS); None
+    when nothing is. Other bits (velocities, heights) vary with the sensors and do not stop a
+    flight the autopilot itself would allow."""
     problems = []
     if not flags & _ATTITUDE:
         problems.append("no attitude")
@@ -35,10 +37,6 @@ def estimator_problem(flags: int) -> str | None:
         problems.append("constant-position mode (no GPS yet)")
     if not flags & (_POS_HORIZ_REL | _POS_HORIZ_ABS):
         problems.append("no horizontal position")
-    if not flags & _VELOCITY_HORIZ:
-        problems.append("no horizontal velocity")
-    if not flags & _POS_VERT_ABS:
-        problems.append("no vertical position")
     return ", ".join(problems) or None
 
 

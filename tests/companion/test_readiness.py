@@ -29,6 +29,8 @@ def _ready_state() -> VehicleState:
 def test_a_vehicle_with_position_attitude_home_and_good_flags_is_ready() -> None:
     assert waiting_for(_ready_state(), origin_reported=True) == []
     assert estimator_problem(_GOOD) is None
+    assert estimator_problem(0x0009) is None  # attitude and a relative position suffice
+    assert estimator_problem(0x0000) == "no attitude, no horizontal position"
 
 
 def test_a_booting_ardupilot_says_origin_then_flags_then_position() -> None:
