@@ -19,11 +19,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
 import logging
 import math
 import threading
 import time
 from contextlib import ExitStack
+from pathlib import Path
 
 from simbridge.cli.options import (
     add_camera_size_argument,
@@ -122,6 +124,11 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
                    help="how far past the newest sample a pose may be carried forward; "
                    "further: telemetry stale, frames withheld")
     add_video_arguments(g)
+    parser.add_argument("--metrics-json", metavar="PATH", type=Path, default=None,
+                        help="write where the vehicle touched down and its landing error from "
+                        "the marker's centre, judged on the pose frames are rendered from (the "
+                        "simulator's truth when offered), as JSON to PATH when the bridge "
+                        "stops%(default).0s")
     add_duration_argument(parser)
 
 
@@ -130,12 +137,16 @@ def run_camera(args: argparse.Namespace, stop: threading.Event | None = None) ->
     stop = stop if stop is not None else threading.Event()
     try:
         with ExitStack() as stack:
+            if args.metrics_json is not None and not args.metrics_json.parent.is_dir():
+                raise ValueError(f"--metrics-json {args.metrics_json}: no such folder")
             bridge = _build(args, stack)
             with stop_on_signals(stop):
                 stats = bridge.run(stop, args.duration, args.connect_timeout)
             log.info("stopped: %d frames served (%d interpolated), %d withheld, %d camera "
                      "requests answered", stats.frames_served, stats.frames_interpolated,
                      stats.frames_withheld, stats.camera_requests)
+            if args.metrics_json is not None:
+                args.metrics_json.write_text(json.dumps(bridge.landing.as_dict()) + "\n")
     except (TrackError, FloorError, RenderError, LinkOpenError, VideoError, CameraConflictError,
             ValueError) as exc:
         log.error("simbridge camera: %s", exc)

@@ -30,6 +30,7 @@ from typing import Protocol
 
 from pymavlink.dialects.v20 import all as mavlink2
 
+from simbridge.follow.landing import TouchdownWatch
 from simbridge.follow.pose import (
     FollowError,
     NoTelemetryError,
@@ -159,6 +160,8 @@ class FollowBridge:
         self.autopilot = "autopilot"
         self.placement: TrackPlacement | None = None
         self.truth: GroundTruth | None = None  # from the vehicle's first HEARTBEAT
+        marker = camera.floor_map.track.marker.centre
+        self.landing = TouchdownWatch((marker[0], marker[1]))  # judged on the rendered pose
         self._source: PoseEstimator | None = None  # the one frames are rendered from
         if params.origin_ne_m is not None:
             self.placement = TrackPlacement(params.origin_ne_m, params.yaw_rad,
@@ -310,6 +313,10 @@ class FollowBridge:
             position, rotation = self.placement.to_track(pose.position_ned_m,
                                                          pose.rotation_body_to_ned())
             frame = self.camera.render(position, rotation)
+            error = self.landing.add((position[0], position[1], position[2]), pose.sources[0])
+            if error is not None:
+                log.info("touch-down (pose from %s): %.1f cm from the marker's centre",
+                         pose.sources[0], 100 * error)
         except TelemetryUnavailableError as exc:
             self._withhold(now, exc.kind, exc.reason)
             return

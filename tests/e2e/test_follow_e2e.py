@@ -10,6 +10,7 @@ rather than discovering the camera through the vehicle.
 
 from __future__ import annotations
 
+import re
 import socket
 import subprocess
 import threading
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.support.flights import Processes, Sim, assert_landed_on_marker
+from tests.support.flights import MARKER_RADIUS_M, Processes, Sim, assert_landed_on_marker
 from tests.support.ports import free_port
 from tests.support.processes import PYTHON, wait_for_line
 
@@ -108,6 +109,9 @@ def test_companion_flies_an_ardupilot_vehicle_with_the_bridge_camera(procs: Proc
     # the persona offers its truth as ArduPilot SITL does: frames are rendered from it
     assert "rendering from the simulator's ground truth (SIM_STATE)" in log
     assert "serving frames (pose from SIM_STATE + SIM_STATE)" in log
+    landed = re.search(r"touch-down \(pose from SIM_STATE\): ([\d.]+) cm from the marker", log)
+    assert landed is not None and float(landed.group(1)) < 100 * MARKER_RADIUS_M, (
+        "the bridge did not judge the touch-down on the truth" + _logs(run.log(), sim, bridge))
     assert "not serving frames" not in log.split("serving frames (pose from")[1], (
         "frames were withheld during the flight" + _logs(run.log(), sim, bridge))
 
