@@ -81,6 +81,9 @@ SHORTHANDS = (
               "descent to the autopilot's precision landing (PX4 AUTO.PRECLAND; ArduPilot LAND "
               "with PLND_ENABLED 1, PLND_TYPE 1); the companion's own landing otherwise",
               switch=True),
+    Shorthand("--ready-timeout", "runtime.ready_timeout_s", "S",
+              "wait this long for the autopilot's position estimate, attitude and home, saying "
+              "what is missing as it changes", _positive),
 )
 
 

@@ -106,12 +106,17 @@ class Mission:
                 self._source.close()
             self.link.close()
         outcome.stream = self.streamer.stats()
+        if self.streamer.sent:
+            log.info("setpoint stream: %d sent, longest gap between two %.0f ms",
+                     self.streamer.sent, 1000 * self.streamer.gap_max_s)
         log.info("%s", outcome.summary_line())
         return outcome
 
     def _run(self) -> Outcome:
         runtime, status = self.runtime, self._status
         try:
+            log.info("waiting up to %.0f s for the autopilot's heartbeat, then up to %.0f s for "
+                     "it to be ready", runtime.connect_timeout_s, runtime.ready_timeout_s)
             info = self.link.connect(runtime.connect_timeout_s)
             status.autopilot = info.autopilot.value
             if self.flight_log is not None:

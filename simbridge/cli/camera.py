@@ -19,11 +19,13 @@ from __future__ import annotations
 import argparse
 import contextlib
 import io
+import json
 import logging
 import math
 import threading
 import time
 from contextlib import ExitStack
+from pathlib import Path
 
 from simbridge.cli.options import (
     add_camera_size_argument,
@@ -50,6 +52,7 @@ from simbridge.follow.bridge import (
 )
 from simbridge.follow.pose import TimingParams
 from simbridge.follow.telemetry import RequestParams
+from simbridge.follow.truth import TruthParams
 from simbridge.mavlink.camera_component import CameraComponent
 from simbridge.mavlink.link import LinkOpenError, MavlinkLink
 from simbridge.realtime.video import VideoError
@@ -76,6 +79,10 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
     g.add_argument("--telemetry-rate", metavar="HZ", type=positive_arg, default=r.rate_hz,
                    help="rate asked for LOCAL_POSITION_NED and ATTITUDE (SET_MESSAGE_INTERVAL; "
                    "REQUEST_DATA_STREAM too for ArduPilot)")
+    g.add_argument("--truth-wait", metavar="S", type=finite_arg, default=TruthParams().wait_s,
+                   help="render from the simulator's ground truth (PX4 SIH HIL_STATE_QUATERNION, "
+                   "ArduPilot SITL SIM_STATE), from the estimate only if none comes within S "
+                   "seconds; 0: the estimate, never asking")
     g.add_argument("--sysid", type=mavlink_id_arg, default=None,
                    help="system id of the camera component (default: the vehicle's)"
                    "%(default).0s")
@@ -117,6 +124,11 @@ def add_camera_arguments(parser: argparse.ArgumentParser) -> None:
                    help="how far past the newest sample a pose may be carried forward; "
                    "further: telemetry stale, frames withheld")
     add_video_arguments(g)
+    parser.add_argument("--metrics-json", metavar="PATH", type=Path, default=None,
+                        help="write where the vehicle touched down and its landing error from "
+                        "the marker's centre, judged on the pose frames are rendered from (the "
+                        "simulator's truth when offered), as JSON to PATH when the bridge "
+                        "stops%(default).0s")
     add_duration_argument(parser)
 
 
@@ -125,12 +137,16 @@ def run_camera(args: argparse.Namespace, stop: threading.Event | None = None) ->
     stop = stop if stop is not None else threading.Event()
     try:
         with ExitStack() as stack:
+            if args.metrics_json is not None and not args.metrics_json.parent.is_dir():
+                raise ValueError(f"--metrics-json {args.metrics_json}: no such folder")
             bridge = _build(args, stack)
             with stop_on_signals(stop):
                 stats = bridge.run(stop, args.duration, args.connect_timeout)
             log.info("stopped: %d frames served (%d interpolated), %d withheld, %d camera "
                      "requests answered", stats.frames_served, stats.frames_interpolated,
                      stats.frames_withheld, stats.camera_requests)
+            if args.metrics_json is not None:
+                args.metrics_json.write_text(json.dumps(bridge.landing.as_dict()) + "\n")
     except (TrackError, FloorError, RenderError, LinkOpenError, VideoError, CameraConflictError,
             ValueError) as exc:
         log.error("simbridge camera: %s", exc)
@@ -155,6 +171,7 @@ def _build(args: argparse.Namespace, stack: ExitStack) -> FollowBridge:
     params = FollowParams(
         timing=TimingParams(max_gap_s=args.max_gap, max_extrapolation_s=args.max_extrapolation),
         requests=RequestParams(rate_hz=args.telemetry_rate),
+        truth=TruthParams(wait_s=args.truth_wait, rate_hz=args.telemetry_rate),
         origin_ne_m=args.offset, yaw_rad=math.radians(args.yaw), floor_down_m=args.floor_down,
         compid=args.compid, sysid=args.sysid,
     )

@@ -10,6 +10,7 @@ rather than discovering the camera through the vehicle.
 
 from __future__ import annotations
 
+import re
 import socket
 import subprocess
 import threading
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import pytest
 
-from tests.support.flights import Processes, Sim, assert_landed_on_marker
+from tests.support.flights import MARKER_RADIUS_M, Processes, Sim, assert_landed_on_marker
 from tests.support.ports import free_port
 from tests.support.processes import PYTHON, wait_for_line
 
@@ -105,6 +106,12 @@ def test_companion_flies_an_ardupilot_vehicle_with_the_bridge_camera(procs: Proc
     assert "connected to ArduPilot" in run.log(), _logs(run.log(), sim, bridge)
     log = bridge.log()
     assert "following the ArduPilot vehicle 1/1" in log
+    # the persona offers its truth as ArduPilot SITL does: frames are rendered from it
+    assert "rendering from the simulator's ground truth (SIM_STATE)" in log
+    assert "serving frames (pose from SIM_STATE + SIM_STATE)" in log
+    landed = re.search(r"touch-down \(pose from SIM_STATE\): ([\d.]+) cm from the marker", log)
+    assert landed is not None and float(landed.group(1)) < 100 * MARKER_RADIUS_M, (
+        "the bridge did not judge the touch-down on the truth" + _logs(run.log(), sim, bridge))
     assert "not serving frames" not in log.split("serving frames (pose from")[1], (
         "frames were withheld during the flight" + _logs(run.log(), sim, bridge))
 
@@ -166,6 +173,8 @@ def test_frozen_telemetry_stops_fresh_frames_and_the_companion_holds_then_lands(
                         ("--gcs", f"udpout:127.0.0.1:{relay.port}"))
     bridge = start_bridge(procs, f"udpin:127.0.0.1:{bridge_port}", track)
     assert "following the PX4 vehicle 1/1" in bridge.log()
+    assert "serving frames (pose from HIL_STATE_QUATERNION + HIL_STATE_QUATERNION)" in (
+        bridge.log())  # PX4 SIH's truth, as the PX4 persona offers it
     proc, out, err, summary = procs.start_companion("--connect", sim.connect,
                                                     "--camera", bridge.url)
     wait_for_line(err, IN_OFFBOARD, proc)
