@@ -37,6 +37,7 @@ _MARKER_SEARCH_STATES = (*VISION_STATES, MissionState.LANDING)
 # Read once, not off the enum every step (docs/design.md, "Two ways to fly the simulator").
 _LANDING_STATES = (MissionState.LANDING, MissionState.SAFE_LANDING, MissionState.LANDED)
 _FOLLOWING, _END_MARKER = MissionState.FOLLOWING, MissionState.END_MARKER
+_new = tuple.__new__  # builds a named tuple from all its fields, without its own __new__
 
 
 class CorePilot(Protocol):
@@ -168,7 +169,8 @@ class Pilot:
             state = self._update(t_s, telemetry, None, fault)
             planned = self.envelope.clamp(self._plan(t_s, state, telemetry))  # the hold: finite
         land = state in _LANDING_STATES
-        return Decision(t_s, state, planned, land, self.mission.reason)  # by position: faster
+        # every field in order, by tuple.__new__: half the time of Decision's own __new__
+        return _new(Decision, (t_s, state, planned, land, self.mission.reason))
 
     def _update(
         self, t_s: float, telemetry: Telemetry, vision: VisionFlags | None, fault: str | None

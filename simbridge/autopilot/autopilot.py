@@ -37,6 +37,7 @@ from simbridge.vehicle.quadrotor import KinematicState, MamboParams, Quadrotor
 from simbridge.vehicle.rotation import attitude_terms, yaw_from_quaternion
 
 _IDLE = (0.0, 0.0, 0.0, 0.0)
+_new = tuple.__new__
 # The members every step compares against, read once (docs/design.md, "Two ways to fly
 # the simulator").
 _OFFBOARD, _LAND = FlightMode.OFFBOARD, FlightMode.LAND
@@ -220,14 +221,16 @@ class Autopilot:
 
         Returns False when the target is not finite (it is dropped, with a warning event).
         """
-        if not (math.isfinite(north_m) and math.isfinite(east_m) and math.isfinite(down_m)
-                and (velocity_ned_m_s is None or all(map(math.isfinite, velocity_ned_m_s)))):
+        isfinite = math.isfinite
+        if not (isfinite(north_m) and isfinite(east_m) and isfinite(down_m)
+                and (velocity_ned_m_s is None or all(map(isfinite, velocity_ned_m_s)))):
             self._say(t_s, Severity.WARNING, "Position target with NaN/inf dropped")
             return False
         self._stream.record(t_s)
-        if not self.rules.offboard_uses_streamed_target and self._mode != FlightMode.OFFBOARD:
+        rules = self.rules
+        if not rules.offboard_uses_streamed_target and self._mode is not _OFFBOARD:
             return True  # ArduPilot: ignored outside GUIDED
-        if self.rules.takeoff_in_offboard and self._landed == LandedState.TAKEOFF:
+        if rules.takeoff_in_offboard and self._landed is _TAKEOFF:
             return True  # ArduPilot: the guided take-off finishes first
         yaw = float(yaw_rad) if yaw_rad is not None and math.isfinite(yaw_rad) else None
         self._setpoints.offboard_at((float(north_m), float(east_m), float(down_m)), yaw,
@@ -244,19 +247,18 @@ class Autopilot:
         if self._mode is _OFFBOARD and self._armed and self._stream.lost(t_s):
             self._offboard_lost(t_s)
         self._tel_cache = self._truth_cache = None
-        sp = self._setpoints
-        target = sp.target(self._mode, self._landed) if self._armed else None
-        yaw = sp.target_yaw(self._mode, self._landed)
+        target, yaw, ff = self._setpoints.flown(self._mode, self._landed, self._armed, t_s)
         if target is not None:
-            ff = sp.target_velocity(self._mode, self._landed, t_s)
             cmd = self.controller.update(self.dt_s, self._est, target, yaw, ff)
         else:
             cmd = _IDLE
             self.controller.reset()
         self._target = target
         self._target_yaw = yaw
-        self.vehicle.step(self.dt_s, cmd)
-        self._est = self._estimator.update(self.vehicle)
+        v = self.vehicle
+        v.step(self.dt_s, cmd)
+        if self._est is not v:  # while exact, the estimate is the vehicle itself
+            self._est = self._estimator.update(v)
         self._update_landed(t_s, target)
         if self._armed and target is None and self._landed == LandedState.ON_GROUND:
             text = self._auto_disarm.due(t_s)
@@ -277,9 +279,9 @@ class Autopilot:
     def ground_truth(self) -> VehicleTelemetry:
         """The same snapshot from the true state (for the camera, metrics and tests)."""
         if self._truth_cache is None:
-            # the estimate is the truth while exact: its snapshot is shared
-            exact = self._estimator.exact
-            self._truth_cache = self.telemetry() if exact else self._snapshot(self.vehicle)
+            # the estimate is the truth (the vehicle itself) while exact: its snapshot is shared
+            v = self.vehicle
+            self._truth_cache = self.telemetry() if self._est is v else self._snapshot(v)
         return self._truth_cache
 
     # ----------------------------------------------------------------- transitions
@@ -382,9 +384,10 @@ class Autopilot:
         qw, qx, qy, qz = s.qw, s.qx, s.qy, s.qz
         roll, pitch, yaw, _, _, _, _ = attitude_terms(qw, qx, qy, qz, 0.0)
         v = self.vehicle
-        # In the fields' order: built every step, and by keyword it takes twice as long.
-        return VehicleTelemetry(self._t_s, (s.n_m, s.e_m, s.d_m), (s.vn_m_s, s.ve_m_s, s.vd_m_s),
-                                roll, pitch, yaw, (qw, qx, qy, qz),
-                                (s.p_rad_s, s.q_rad_s, s.r_rad_s), (v.t1, v.t2, v.t3, v.t4),
-                                self._landed, self._armed, self._mode, self._failsafe,
-                                self._target, self._target_yaw)
+        # All fields in order, built every step: tuple.__new__ skips the named tuple's own
+        # __new__ (a Python frame), half the time.
+        return _new(VehicleTelemetry, (
+            self._t_s, (s.n_m, s.e_m, s.d_m), (s.vn_m_s, s.ve_m_s, s.vd_m_s), roll, pitch, yaw,
+            (qw, qx, qy, qz), (s.p_rad_s, s.q_rad_s, s.r_rad_s), (v.t1, v.t2, v.t3, v.t4),
+            self._landed, self._armed, self._mode, self._failsafe, self._target,
+            self._target_yaw))

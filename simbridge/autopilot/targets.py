@@ -72,30 +72,36 @@ class Setpoints:
         d_goal = self.takeoff[2]
         return not (self.climb_d > d_goal or abs(est_d_m - d_goal) > TAKEOFF_ACCEPT_M)
 
-    def target(self, mode: FlightMode, landed: LandedState) -> Vec3 | None:
-        """This step's position target while armed; None = motors idle. Advances the ramps."""
+    def flown(self, mode: FlightMode, landed: LandedState, armed: bool, t_s: float,
+              ) -> tuple[Vec3 | None, float, Vec3 | None]:
+        """This step's (position target, yaw, feed-forward velocity). The target is None while
+        disarmed or idle on the floor (motors idle); asking advances the ramps. One call, as
+        every physics step needs all three."""
+        yaw = self.offboard_yaw if mode is _OFFBOARD and landed is not _TAKEOFF else self.yaw
+        if not armed:
+            return None, yaw, None
         rules, dt = self.rules, self.dt_s
         if landed is _TAKEOFF:
             n, e, d_goal = self.takeoff
             self.climb_d = max(d_goal, self.climb_d - rules.takeoff_speed_m_s * dt)
-            return (n, e, self.climb_d)
+            return (n, e, self.climb_d), yaw, None
         if mode is _LAND:
             if landed is _ON_GROUND:
-                return None
+                return None, yaw, None
             self.descend_d = min(
                 LAND_SETPOINT_BELOW_FLOOR_M, self.descend_d + rules.land_speed_m_s * dt
             )
-            return (self.land_ne[0], self.land_ne[1], self.descend_d)
+            return (self.land_ne[0], self.land_ne[1], self.descend_d), yaw, None
         if mode is _OFFBOARD:
             sp = self.offboard
             if landed is _ON_GROUND and not (
                 rules.offboard_can_takeoff and sp[2] < -LIFTOFF_HEIGHT_M
             ):
-                return None
-            return sp
+                return None, yaw, None
+            return sp, yaw, self.target_velocity(mode, landed, t_s)
         if landed is _ON_GROUND:
-            return None
-        return self.hold
+            return None, yaw, None
+        return self.hold, yaw, None
 
     def target_velocity(self, mode: FlightMode, landed: LandedState, t_s: float) -> Vec3 | None:
         """This step's feed-forward velocity: the OFFBOARD target's, unless it has timed out."""
@@ -106,8 +112,3 @@ class Setpoints:
         if timeout is not None and t_s - self._velocity_t_s > timeout:
             return None
         return v
-
-    def target_yaw(self, mode: FlightMode, landed: LandedState) -> float:
-        if mode is _OFFBOARD and landed is not _TAKEOFF:
-            return self.offboard_yaw
-        return self.yaw

@@ -20,13 +20,16 @@ _STATE_NAMES = {s: s.name for s in MissionState}
 # Read once, not off the enum every step (docs/design.md, "Two ways to fly the simulator").
 _ON_GROUND = LandedState.ON_GROUND
 _SAFE_LANDING, _LANDED = MissionState.SAFE_LANDING, MissionState.LANDED
+_FOLLOWING = MissionState.FOLLOWING
+_new = tuple.__new__  # builds a named tuple from all its fields, in order, without its __new__
 
 
 def companion_telemetry(tel: VehicleTelemetry) -> Telemetry:
     """The companion's view of the simulated vehicle, as its MAVLink link would give it."""
-    # In the fields' order (position, velocity, yaw, landed, roll, pitch): one every step.
-    return Telemetry(tel.position_ned_m, tel.velocity_ned_m_s, tel.yaw_rad,
-                     tel.landed_state is _ON_GROUND, tel.roll_rad, tel.pitch_rad)
+    # In the fields' order (position, velocity, yaw, landed, roll, pitch): one every step,
+    # built by tuple.__new__, half the time of the named tuple's own __new__ (a Python frame).
+    return _new(Telemetry, (tel.position_ned_m, tel.velocity_ned_m_s, tel.yaw_rad,
+                            tel.landed_state is _ON_GROUND, tel.roll_rad, tel.pitch_rad))
 
 
 class CompanionPilot:
@@ -46,6 +49,6 @@ class CompanionPilot:
             state is _LANDED and d.reason is not None
         )
         # position, yaw, land, state, following, failure, velocity
-        return PilotOutput((sp.north_m, sp.east_m, sp.down_m), sp.yaw_rad, d.land,
-                           _STATE_NAMES[state], state is MissionState.FOLLOWING,
-                           d.reason if off_marker else None, sp.velocity_ned_m_s)
+        return _new(PilotOutput, ((sp.north_m, sp.east_m, sp.down_m), sp.yaw_rad, d.land,
+                                  _STATE_NAMES[state], state is _FOLLOWING,
+                                  d.reason if off_marker else None, sp.velocity_ned_m_s))

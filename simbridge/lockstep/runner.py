@@ -123,6 +123,9 @@ def fly(track: Track, pilot: Pilot, params: LockstepParams = LockstepParams()) -
     max_steps = math.ceil(params.max_time_s / dt)
     frame_due = frame_queue.next_event()  # no capture nor delivery before this step
     telemetry, ground_truth, step = ap.telemetry, ap.ground_truth, ap.step
+    pilot_step, set_target = pilot.step, ap.set_position_target
+    log_t, log_pos, log_vel = t_log.append, pos_log.append, vel_log.append
+    log_sp, log_state, log_follow = sp_log.append, state_log.append, follow_log.append
     k = 0
     for k in range(max_steps + 1):
         t = k * dt
@@ -133,29 +136,26 @@ def fly(track: Track, pilot: Pilot, params: LockstepParams = LockstepParams()) -
                 pilot.on_frame(captured * dt, frame)
                 frames += 1
             frame_due = frame_queue.next_event()
+        landed = tel.landed_state
         if k % pp_steps == 0:
-            out = pilot.step(t, tel)
-            pilot_failure = out.failure or pilot_failure
-            sp = n, e, d = out.position_ned_m
-            if out.land:
+            sp, yaw, land, state, following, failure, velocity = pilot_step(t, tel)
+            pilot_failure = failure or pilot_failure
+            if land:
                 if not land_sent:
                     ap.land(t)
                     land_sent = True
             else:
-                ap.set_position_target(t, n, e, d, out.yaw_rad, out.velocity_ned_m_s)
-                if (
-                    ap.mode is not _OFFBOARD
-                    and out.state != "TAKEOFF"
-                    and ap.landed_state is _IN_AIR
-                ):
+                set_target(t, *sp, yaw, velocity)
+                # the snapshot's mode and landed state are the autopilot's: no command since
+                # changed them (a target changes neither)
+                if tel.mode is not _OFFBOARD and state != "TAKEOFF" and landed is _IN_AIR:
                     ap.set_mode(t, _OFFBOARD)
-            t_log.append(t)
-            pos_log.append(truth.position_ned_m)
-            vel_log.append(truth.velocity_ned_m_s)
-            sp_log.append(sp)
-            state_log.append(out.state)
-            follow_log.append(out.following)
-        landed = tel.landed_state
+            log_t(t)
+            log_pos(truth.position_ned_m)
+            log_vel(truth.velocity_ned_m_s)
+            log_sp(sp)
+            log_state(state)
+            log_follow(following)
         if landed is _IN_AIR:
             was_airborne = True
         elif was_airborne and landed is _ON_GROUND and touchdown_s is None:
