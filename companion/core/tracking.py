@@ -127,10 +127,18 @@ class PathTracker:
         """
         rot = rotation_body_to_ned(telemetry.roll_rad, telemetry.pitch_rad, telemetry.yaw_rad)
         f = self.focal_px
-        rays = rot @ np.stack([fwd_px / f, right_px / f, np.ones_like(fwd_px)])
-        cam = np.asarray(telemetry.position_ned_m) + rot[:, 2] * self.camera.below_body_m
-        t = max(-cam[2], 0.05) / np.maximum(rays[2], 0.1)  # along each ray to the floor
-        return cam[0] + t * rays[0], cam[1] + t * rays[1]
+        body = np.empty((3, len(fwd_px)))  # the rays in the body frame, one per column
+        np.divide(fwd_px, f, out=body[0])
+        np.divide(right_px, f, out=body[1])
+        body[2] = 1.0
+        rays = rot @ body
+        # the camera, below the body along its z axis: in floats (most calls map one pixel)
+        (_, _, zn), (_, _, ze), (_, _, zd) = rot.tolist()
+        north, east, down = telemetry.position_ned_m
+        below = self.camera.below_body_m
+        cam_n, cam_e, cam_d = north + zn * below, east + ze * below, down + zd * below
+        t = max(-cam_d, 0.05) / np.maximum(rays[2], 0.1)  # along each ray to the floor
+        return cam_n + t * rays[0], cam_e + t * rays[1]
 
     def marker_ne(self, result: IpsResult, telemetry: Telemetry) -> tuple[float, float] | None:
         """The marker's floor position (north, east), tilt included; None without a marker."""
@@ -151,19 +159,17 @@ class PathTracker:
     def refine(self, result: IpsResult, telemetry: Telemetry, searching: bool) -> IpsResult:
         """The result with the tracker's VTP (and, when ``searching``, its marker)."""
         p = self.params
-        mask = result.mask.ravel()
-        on = mask[self._flat] > 0
+        # the candidates, by bearing: the annulus' line pixels, each test on those left only
+        idx = np.flatnonzero(result.mask.ravel().take(self._flat))
         centre = self._prev_bearing
         if centre is not None:
-            off = np.abs(wrap_rad(self._bearing - centre))
-            on &= off <= p.sector_rad / 2
+            idx = idx[np.abs(wrap_rad(self._bearing[idx] - centre)) <= p.sector_rad / 2]
         n0, e0, _ = telemetry.position_ned_m
         flown = self.path.near(n0, e0, self._r_max_px * self.m_per_px(telemetry) + p.flown_width_m)
-        if on.any() and len(flown):
-            north, east = self.floor_ne(telemetry, self._fwd_px[on], self._right_px[on])
-            idx = np.flatnonzero(on)
-            on[idx[~self._fresh(north, east, flown)]] = False
-        arc = self._arc(np.flatnonzero(on), centre)
+        if len(idx) and len(flown):
+            north, east = self.floor_ne(telemetry, self._fwd_px[idx], self._right_px[idx])
+            idx = idx[self._fresh(north, east, flown)]
+        arc = self._arc(idx, centre)
         count = len(arc)
         marker_rc, marker_error, marker_px = None, (0.0, 0.0), 0
         if searching:
