@@ -1,4 +1,6 @@
-"""The IPS's per-pixel loops, compiled with numba: colour test, square erosion, disc erosion.
+"""The IPS's per-pixel loops, compiled with numba: colour test, square erosion, disc erosion;
+and the trajectory's two hot loops, a chain step's ring and a map's nearest point (the same
+floats as in Python: numba fuses no multiply-add, and its float ``%`` is Python's).
 
 Morphology as in MATLAB (the authors' model): pixels outside the image never erode. Images
 are 0/255 uint8; an erosion is a bitwise AND over its kernel. Every function is exact and
@@ -15,12 +17,15 @@ Written so that LLVM vectorises the inner loops, which run along contiguous rows
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from companion.core.angles import TWO_PI
 
 F = TypeVar("F", bound=Callable[..., Any])
 U8 = NDArray[np.uint8]
@@ -269,3 +274,42 @@ def sector_sums(mask: U8, index: IntP, rows: IntP, cols: IntP) -> tuple[int, int
             sum_r += rows[i]
             sum_c += cols[i]
     return count, sum_r, sum_c
+
+
+@_jit
+def ring_sums(
+    mask: U8, base: int, ring: IntP, bearing: NDArray[np.float64], dr: IntP, dc: IntP,
+    heading_rad: float, half_angle_rad: float,
+) -> tuple[int, int, int]:
+    """(count, sum of dr, sum of dc) of the set pixels of ``mask`` at flat ``base + ring[i]``
+    whose ``bearing[i]`` lies within ``half_angle_rad`` of ``heading_rad``: one step of
+    :meth:`companion.core.line_map.PixelChain.trace`. The angle is wrapped as
+    :func:`companion.core.angles.wrap_rad` does, with Python's float modulo (numba's ``%``)."""
+    flat = mask.reshape(-1)
+    count = sum_r = sum_c = 0
+    for i in range(ring.size):
+        if flat[base + ring[i]] and abs(
+            (bearing[i] - heading_rad + math.pi) % TWO_PI - math.pi
+        ) <= half_angle_rad:
+            count += 1
+            sum_r += dr[i]
+            sum_c += dc[i]
+    return count, sum_r, sum_c
+
+
+@_jit
+def nearest_on_polyline(segments: NDArray[np.float64], north_m: float, east_m: float) -> float:
+    """Arc length of the point nearest (north, east) on a polyline, 0 with no segment:
+    :meth:`companion.core.line_map.LineMap.project`. ``segments`` rows: start (north, east),
+    its (d_north, d_east), max(length^2, 1e-12), length, arc length at the start; the first
+    nearest wins."""
+    best_d2, best_s = math.inf, 0.0
+    for i in range(segments.shape[0]):
+        an, ae, sn, se = segments[i, 0], segments[i, 1], segments[i, 2], segments[i, 3]
+        u = ((north_m - an) * sn + (east_m - ae) * se) / segments[i, 4]
+        u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+        dn, de = an + u * sn - north_m, ae + u * se - east_m
+        d2 = dn * dn + de * de
+        if d2 < best_d2:
+            best_d2, best_s = d2, segments[i, 6] + u * segments[i, 5]
+    return best_s
