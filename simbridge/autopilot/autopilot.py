@@ -34,7 +34,7 @@ from simbridge.autopilot.telemetry import AutopilotEvent, VehicleTelemetry
 from simbridge.vehicle.controller import create_controller
 from simbridge.vehicle.controller_params import ControllerParams
 from simbridge.vehicle.quadrotor import KinematicState, MamboParams, Quadrotor
-from simbridge.vehicle.rotation import attitude_terms, yaw_from_quaternion
+from simbridge.vehicle.rotation import AttitudeTerms, attitude_terms, yaw_from_quaternion
 
 _IDLE = (0.0, 0.0, 0.0, 0.0)
 _new = tuple.__new__
@@ -86,6 +86,10 @@ class Autopilot:
         self._target_yaw = self._setpoints.yaw
         self._tel_cache: VehicleTelemetry | None = None
         self._truth_cache: VehicleTelemetry | None = None
+        # the estimate's attitude_terms for yaw target _attitude_yaw, from its snapshot: the
+        # next step's controller takes them (for that target) instead of working them out again
+        self._attitude: AttitudeTerms | None = None
+        self._attitude_yaw = math.nan
 
     # ----------------------------------------------------------------- state
     @property
@@ -249,7 +253,8 @@ class Autopilot:
         self._tel_cache = self._truth_cache = None
         target, yaw, ff = self._setpoints.flown(self._mode, self._landed, self._armed, t_s)
         if target is not None:
-            cmd = self.controller.update(self.dt_s, self._est, target, yaw, ff)
+            att = self._attitude if yaw == self._attitude_yaw else None  # the telemetry's
+            cmd = self.controller.update(self.dt_s, self._est, target, yaw, ff, att)
         else:
             cmd = _IDLE
             self.controller.reset()
@@ -257,6 +262,7 @@ class Autopilot:
         self._target_yaw = yaw
         v = self.vehicle
         v.step(self.dt_s, cmd)
+        self._attitude = None
         if self._est is not v:  # while exact, the estimate is the vehicle itself
             self._est = self._estimator.update(v)
         self._update_landed(t_s, target)
@@ -279,8 +285,7 @@ class Autopilot:
     def ground_truth(self) -> VehicleTelemetry:
         """The same snapshot from the true state (for the camera, metrics and tests)."""
         if self._truth_cache is None:
-            # the estimate is the truth (the vehicle itself) while exact: its snapshot is shared
-            v = self.vehicle
+            v = self.vehicle  # the estimate is the truth (the vehicle) while exact: shared
             self._truth_cache = self.telemetry() if self._est is v else self._snapshot(v)
         return self._truth_cache
 
@@ -382,10 +387,12 @@ class Autopilot:
 
     def _snapshot(self, s: KinematicState) -> VehicleTelemetry:
         qw, qx, qy, qz = s.qw, s.qx, s.qy, s.qz
-        roll, pitch, yaw, _, _, _, _ = attitude_terms(qw, qx, qy, qz, 0.0)
+        terms = attitude_terms(qw, qx, qy, qz, self._target_yaw)
+        if s is self._est:
+            self._attitude, self._attitude_yaw = terms, self._target_yaw
+        roll, pitch, yaw, _, _, _, _ = terms
         v = self.vehicle
-        # All fields in order, built every step: tuple.__new__ skips the named tuple's own
-        # __new__ (a Python frame), half the time.
+        # all fields in order, by tuple.__new__: half the time of the type's own __new__
         return _new(VehicleTelemetry, (
             self._t_s, (s.n_m, s.e_m, s.d_m), (s.vn_m_s, s.ve_m_s, s.vd_m_s), roll, pitch, yaw,
             (qw, qx, qy, qz), (s.p_rad_s, s.q_rad_s, s.r_rad_s), (v.t1, v.t2, v.t3, v.t4),

@@ -15,7 +15,7 @@ from simbridge.vehicle.controller_params import CascadeParams
 from simbridge.vehicle.feed_forward import add_within
 from simbridge.vehicle.pid import PidAxes
 from simbridge.vehicle.quadrotor import KinematicState, MamboParams, Mixer
-from simbridge.vehicle.rotation import attitude_terms
+from simbridge.vehicle.rotation import AttitudeTerms, attitude_terms
 
 
 @dataclass(frozen=True, slots=True)
@@ -99,6 +99,7 @@ class CascadeController:
     def update(
         self, dt_s: float, state: KinematicState, target_position_ned_m: tuple[float, float, float],
         target_yaw_rad: float, target_velocity_ned_m_s: tuple[float, float, float] | None = None,
+        attitude: AttitudeTerms | None = None,
     ) -> tuple[float, float, float, float]:  # fmt: skip
         if not self._started:
             self._start(state)
@@ -148,7 +149,7 @@ class CascadeController:
         f = sqrt(h2 + w2)
 
         # Attitude setpoint (yaw frame) -> Euler-rate setpoint -> body-rate setpoint.
-        roll, pitch, _, yaw_error, s, cy, sy = attitude_terms(
+        roll, pitch, _, yaw_error, s, cy, sy = attitude or attitude_terms(
             state.qw, state.qx, state.qy, state.qz, target_yaw_rad
         )
         dr = g.roll_p * (asin((cy * ae - sy * an) / f) - roll)

@@ -39,6 +39,7 @@ from simbridge.vehicle.controller_params import (
 )
 from simbridge.vehicle.minidrone import MinidroneController
 from simbridge.vehicle.quadrotor import KinematicState, MamboParams
+from simbridge.vehicle.rotation import AttitudeTerms
 
 
 class PositionController(Protocol):
@@ -53,8 +54,11 @@ class PositionController(Protocol):
     def update(
         self, dt_s: float, state: KinematicState, target_position_ned_m: tuple[float, float, float],
         target_yaw_rad: float, target_velocity_ned_m_s: tuple[float, float, float] | None = None,
+        attitude: AttitudeTerms | None = None,
     ) -> tuple[float, float, float, float]:  # fmt: skip
-        """Rotor thrust commands for the next ``dt_s`` (the velocity: a feed-forward, m/s)."""
+        """Rotor thrust commands for the next ``dt_s`` (the velocity: a feed-forward, m/s).
+        ``attitude``: ``attitude_terms`` of the state's quaternion and ``target_yaw_rad``, if
+        the caller has worked them out already (the autopilot's telemetry does)."""
 
 
 def create_controller(params: ControllerParams | str, vehicle: MamboParams) -> PositionController:

@@ -13,7 +13,7 @@ from math import sqrt
 from simbridge.vehicle.controller_params import MinidroneParams
 from simbridge.vehicle.feed_forward import add_within
 from simbridge.vehicle.quadrotor import KinematicState, MamboParams, Mixer
-from simbridge.vehicle.rotation import attitude_terms
+from simbridge.vehicle.rotation import AttitudeTerms, attitude_terms
 
 
 @dataclass(frozen=True, slots=True)
@@ -97,9 +97,10 @@ class MinidroneController:
     def update(
         self, dt_s: float, state: KinematicState, target_position_ned_m: tuple[float, float, float],
         target_yaw_rad: float, target_velocity_ned_m_s: tuple[float, float, float] | None = None,
+        attitude: AttitudeTerms | None = None,
     ) -> tuple[float, float, float, float]:  # fmt: skip
         g = self.gains
-        roll, pitch, _, yaw_error, _, cy, sy = attitude_terms(
+        roll, pitch, _, yaw_error, _, cy, sy = attitude or attitude_terms(
             state.qw, state.qx, state.qy, state.qz, target_yaw_rad
         )
         tn, te, td = target_position_ned_m

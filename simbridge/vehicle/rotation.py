@@ -15,11 +15,13 @@ _PI = math.pi
 _TWO_PI = 2.0 * math.pi
 
 Matrix3 = tuple[tuple[float, float, float], tuple[float, float, float], tuple[float, float, float]]
+# attitude_terms' (roll, pitch, yaw, yaw_error, sin_pitch, cos_yaw, sin_yaw)
+AttitudeTerms = tuple[float, float, float, float, float, float, float]
 
 
 def attitude_terms(
     qw: float, qx: float, qy: float, qz: float, yaw_target_rad: float
-) -> tuple[float, float, float, float, float, float, float]:
+) -> AttitudeTerms:
     """``(roll, pitch, yaw, yaw_error, sin_pitch, cos_yaw, sin_yaw)``: the Euler angles in rad,
     ``yaw_target_rad - yaw`` wrapped to [-pi, pi), and the terms the angles come from.
 
