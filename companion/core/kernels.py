@@ -313,3 +313,38 @@ def nearest_on_polyline(segments: NDArray[np.float64], north_m: float, east_m: f
         if d2 < best_d2:
             best_d2, best_s = d2, segments[i, 6] + u * segments[i, 5]
     return best_s
+
+
+@_jit
+def rows_within(
+    points: NDArray[np.float64], north_m: float, east_m: float, dist2_m2: float
+) -> NDArray[np.float64]:
+    """The rows (north, east) of ``points`` (n, 2) within sqrt(``dist2_m2``) of (north, east),
+    in order: :meth:`companion.core.tracking.FlownPath.near`."""
+    keep = np.empty(points.shape[0], np.bool_)
+    for i in range(points.shape[0]):
+        dn, de = points[i, 0] - north_m, points[i, 1] - east_m
+        keep[i] = dn * dn + de * de <= dist2_m2
+    return points[keep]
+
+
+@_jit
+def far_from_all(
+    north: NDArray[np.float64], east: NDArray[np.float64], points: NDArray[np.float64],
+    dist2_m2: float,
+) -> NDArray[np.bool_]:
+    """Which (north[i], east[i]) lie farther than sqrt(``dist2_m2``) from every row of
+    ``points`` (n, 2), by the nearest's squared distance (a NaN one: not far, as numpy's min
+    propagates NaN): :meth:`companion.core.tracking.PathTracker._fresh`."""
+    far = np.empty(north.size, np.bool_)
+    for i in range(north.size):
+        nearest = math.inf
+        for j in range(points.shape[0]):
+            dn, de = north[i] - points[j, 0], east[i] - points[j, 1]
+            d2 = dn * dn + de * de
+            if d2 < nearest or d2 != d2:
+                nearest = d2
+                if d2 != d2:
+                    break
+        far[i] = nearest > dist2_m2
+    return far

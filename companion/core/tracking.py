@@ -25,6 +25,7 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from companion.core import kernels
 from companion.core.angles import wrap_rad
 from companion.core.disc_erosion import DiscErosion, kernel_rows
 from companion.core.ips import ImageProcessor, IpsResult
@@ -67,9 +68,8 @@ class FlownPath:
 
     def near(self, north_m: float, east_m: float, radius_m: float) -> NDArray[np.float64]:
         """(N, 2) samples within ``radius_m`` of a position, in no particular order."""
-        pts = self._points[: self._count]
-        d2 = (pts[:, 0] - north_m) ** 2 + (pts[:, 1] - east_m) ** 2
-        return pts[d2 <= radius_m * radius_m]
+        return kernels.rows_within(self._points[: self._count], north_m, east_m,
+                                   radius_m * radius_m)  # compiled: the same floats
 
 
 class PathTracker:
@@ -213,10 +213,8 @@ class PathTracker:
     def _fresh(self, north: NDArray[np.float64], east: NDArray[np.float64],
                flown: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Which floor points lie farther than ``flown_width_m`` from every flown sample."""
-        dn, de = north[:, None] - flown[None, :, 0], east[:, None] - flown[None, :, 1]
-        d2 = dn * dn + de * de
-        fresh: NDArray[np.bool_] = d2.min(axis=1) > self.params.flown_width_m**2
-        return fresh
+        # compiled, without the (points x samples) matrix of squared distances: the same floats
+        return kernels.far_from_all(north, east, flown, self.params.flown_width_m**2)
 
     def _arc(self, idx: NDArray[np.intp], centre: float | None) -> NDArray[np.intp]:
         """The one arc of the annulus that is the way on, of the candidate pixels ``idx``.
