@@ -54,7 +54,7 @@ class LineMap:
 
     def project(self, north_m: float, east_m: float) -> float:
         """Arc length of the map's point nearest (north, east) (0 for a one-point map)."""
-        # compiled: a fifth of the time of the loop in Python, the same floats
+        # compiled: half the time of the loop in Python (7 segments), the same floats
         return kernels.nearest_on_polyline(self._proj, north_m, east_m)
 
     def point_at(self, s_m: float) -> tuple[float, float]:
@@ -153,7 +153,7 @@ class PixelChain:
             if not (m <= r0 < self.height_px - m and m <= c0 < self.width_px - m):
                 break
             # the line pixels on the ring within half_angle_rad of the heading (compiled: a
-            # tenth of the time of numpy's passes over the ring)
+            # fifth of the time of numpy's passes over the ring per trace)
             count, rows, cols = kernels.ring_sums(
                 mask, r0 * self.width_px + c0, self._ring_flat, self._bearing, self._dr,
                 self._dc, heading, p.half_angle_rad)
