@@ -1,5 +1,7 @@
-"""The IPS's per-pixel loops, compiled with numba: colour test, square erosion, disc erosion.
-(:mod:`companion.core.kernels_opencv` gives the same results without numba.)
+"""The IPS's per-pixel loops, compiled with numba: colour test, square erosion, disc erosion
+(:mod:`companion.core.kernels_opencv` gives the same results without numba); and the
+trajectory's two hot loops, a chain step's ring and a map's nearest point (the same floats as in
+Python: numba fuses no multiply-add, and its float ``%`` is Python's).
 
 Morphology as in MATLAB (the authors' model): pixels outside the image never erode. Images
 are 0/255 uint8; an erosion is a bitwise AND over its kernel. Every function is exact and
@@ -16,12 +18,15 @@ Written so that LLVM vectorises the inner loops, which run along contiguous rows
 
 from __future__ import annotations
 
+import math
 from collections.abc import Callable
 from typing import Any, TypeVar, cast
 
 import numba
 import numpy as np
 from numpy.typing import NDArray
+
+from companion.core.angles import TWO_PI
 
 F = TypeVar("F", bound=Callable[..., Any])
 U8 = NDArray[np.uint8]
@@ -268,3 +273,77 @@ def sector_sums(mask: U8, index: IntP, rows: IntP, cols: IntP) -> tuple[int, int
             sum_r += rows[i]
             sum_c += cols[i]
     return count, sum_r, sum_c
+
+
+@_jit
+def ring_sums(
+    mask: U8, base: int, ring: IntP, bearing: NDArray[np.float64], dr: IntP, dc: IntP,
+    heading_rad: float, half_angle_rad: float,
+) -> tuple[int, int, int]:
+    """(count, sum of dr, sum of dc) of the set pixels of ``mask`` at flat ``base + ring[i]``
+    whose ``bearing[i]`` lies within ``half_angle_rad`` of ``heading_rad``: one step of
+    :meth:`companion.core.line_map.PixelChain.trace`. The angle is wrapped as
+    :func:`companion.core.angles.wrap_rad` does, with Python's float modulo (numba's ``%``)."""
+    flat = mask.reshape(-1)
+    count = sum_r = sum_c = 0
+    for i in range(ring.size):
+        if flat[base + ring[i]] and abs(
+            (bearing[i] - heading_rad + math.pi) % TWO_PI - math.pi
+        ) <= half_angle_rad:
+            count += 1
+            sum_r += dr[i]
+            sum_c += dc[i]
+    return count, sum_r, sum_c
+
+
+@_jit
+def nearest_on_polyline(segments: NDArray[np.float64], north_m: float, east_m: float) -> float:
+    """Arc length of the point nearest (north, east) on a polyline, 0 with no segment:
+    :meth:`companion.core.line_map.LineMap.project`. ``segments`` rows: start (north, east),
+    its (d_north, d_east), max(length^2, 1e-12), length, arc length at the start; the first
+    nearest wins."""
+    best_d2, best_s = math.inf, 0.0
+    for i in range(segments.shape[0]):
+        an, ae, sn, se = segments[i, 0], segments[i, 1], segments[i, 2], segments[i, 3]
+        u = ((north_m - an) * sn + (east_m - ae) * se) / segments[i, 4]
+        u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+        dn, de = an + u * sn - north_m, ae + u * se - east_m
+        d2 = dn * dn + de * de
+        if d2 < best_d2:
+            best_d2, best_s = d2, segments[i, 6] + u * segments[i, 5]
+    return best_s
+
+
+@_jit
+def rows_within(
+    points: NDArray[np.float64], north_m: float, east_m: float, dist2_m2: float
+) -> NDArray[np.float64]:
+    """The rows (north, east) of ``points`` (n, 2) within sqrt(``dist2_m2``) of (north, east),
+    in order: :meth:`companion.core.tracking.FlownPath.near`."""
+    keep = np.empty(points.shape[0], np.bool_)
+    for i in range(points.shape[0]):
+        dn, de = points[i, 0] - north_m, points[i, 1] - east_m
+        keep[i] = dn * dn + de * de <= dist2_m2
+    return points[keep]
+
+
+@_jit
+def far_from_all(
+    north: NDArray[np.float64], east: NDArray[np.float64], points: NDArray[np.float64],
+    dist2_m2: float,
+) -> NDArray[np.bool_]:
+    """Which (north[i], east[i]) lie farther than sqrt(``dist2_m2``) from every row of
+    ``points`` (n, 2), by the nearest's squared distance (a NaN one: not far, as numpy's min
+    propagates NaN): :meth:`companion.core.tracking.PathTracker._fresh`."""
+    far = np.empty(north.size, np.bool_)
+    for i in range(north.size):
+        nearest = math.inf
+        for j in range(points.shape[0]):
+            dn, de = north[i] - points[j, 0], east[i] - points[j, 1]
+            d2 = dn * dn + de * de
+            if d2 < nearest or d2 != d2:
+                nearest = d2
+                if d2 != d2:
+                    break
+        far[i] = nearest > dist2_m2
+    return far

@@ -32,9 +32,10 @@ from simbridge.autopilot.telemetry import AutopilotEvent, VehicleTelemetry
 from simbridge.vehicle.controller import create_controller
 from simbridge.vehicle.controller_params import ControllerParams
 from simbridge.vehicle.quadrotor import KinematicState, MamboParams, Quadrotor
-from simbridge.vehicle.rotation import attitude_terms, yaw_from_quaternion
+from simbridge.vehicle.rotation import AttitudeTerms, attitude_terms, yaw_from_quaternion
 
 _IDLE = (0.0, 0.0, 0.0, 0.0)
+_new = tuple.__new__
 # The members every step compares against, read once (docs/design.md, "Two ways to fly
 # the simulator").
 _OFFBOARD, _LAND = FlightMode.OFFBOARD, FlightMode.LAND
@@ -85,6 +86,10 @@ class Autopilot:
         self._target_yaw = self._setpoints.yaw
         self._tel_cache: VehicleTelemetry | None = None
         self._truth_cache: VehicleTelemetry | None = None
+        # the estimate's attitude_terms for yaw target _attitude_yaw, from its snapshot: the
+        # next step's controller takes them (for that target) instead of working them out again
+        self._attitude: AttitudeTerms | None = None
+        self._attitude_yaw = math.nan
 
     # ----------------------------------------------------------------- state
     @property
@@ -228,14 +233,16 @@ class Autopilot:
 
         Returns False when the target is not finite (it is dropped, with a warning event).
         """
-        if not (math.isfinite(north_m) and math.isfinite(east_m) and math.isfinite(down_m)
-                and (velocity_ned_m_s is None or all(map(math.isfinite, velocity_ned_m_s)))):
+        isfinite = math.isfinite
+        if not (isfinite(north_m) and isfinite(east_m) and isfinite(down_m)
+                and (velocity_ned_m_s is None or all(map(isfinite, velocity_ned_m_s)))):
             self._say(t_s, Severity.WARNING, "Position target with NaN/inf dropped")
             return False
         self._stream.record(t_s)
-        if not self.rules.offboard_uses_streamed_target and self._mode != FlightMode.OFFBOARD:
+        rules = self.rules
+        if not rules.offboard_uses_streamed_target and self._mode is not _OFFBOARD:
             return True  # ArduPilot: ignored outside GUIDED
-        if self.rules.takeoff_in_offboard and self._landed == LandedState.TAKEOFF:
+        if rules.takeoff_in_offboard and self._landed is _TAKEOFF:
             return True  # ArduPilot: the guided take-off finishes first
         yaw = float(yaw_rad) if yaw_rad is not None and math.isfinite(yaw_rad) else None
         self._setpoints.offboard_at((float(north_m), float(east_m), float(down_m)), yaw,
@@ -255,18 +262,20 @@ class Autopilot:
         sp = self._setpoints
         if self.precision and self._mode is _LAND and self.precland is not None:
             self.precland.guide(t_s, self._est, sp, self._say)
-        target = sp.target(self._mode, self._landed) if self._armed else None
-        yaw = sp.target_yaw(self._mode, self._landed)
+        target, yaw, ff = sp.flown(self._mode, self._landed, self._armed, t_s)
         if target is not None:
-            ff = sp.target_velocity(self._mode, self._landed, t_s)
-            cmd = self.controller.update(self.dt_s, self._est, target, yaw, ff)
+            att = self._attitude if yaw == self._attitude_yaw else None  # the telemetry's
+            cmd = self.controller.update(self.dt_s, self._est, target, yaw, ff, att)
         else:
             cmd = _IDLE
             self.controller.reset()
         self._target = target
         self._target_yaw = yaw
-        self.vehicle.step(self.dt_s, cmd)
-        self._est = self._estimator.update(self.vehicle)
+        v = self.vehicle
+        v.step(self.dt_s, cmd)
+        self._attitude = None
+        if self._est is not v:  # while exact, the estimate is the vehicle itself
+            self._est = self._estimator.update(v)
         self._update_landed(t_s, target)
         if self._armed and target is None and self._landed == LandedState.ON_GROUND:
             text = self._auto_disarm.due(t_s)
@@ -287,9 +296,8 @@ class Autopilot:
     def ground_truth(self) -> VehicleTelemetry:
         """The same snapshot from the true state (for the camera, metrics and tests)."""
         if self._truth_cache is None:
-            # the estimate is the truth while exact: its snapshot is shared
-            exact = self._estimator.exact
-            self._truth_cache = self.telemetry() if exact else self._snapshot(self.vehicle)
+            v = self.vehicle  # the estimate is the truth (the vehicle) while exact: shared
+            self._truth_cache = self.telemetry() if self._est is v else self._snapshot(v)
         return self._truth_cache
 
     # ----------------------------------------------------------------- transitions
@@ -390,11 +398,14 @@ class Autopilot:
 
     def _snapshot(self, s: KinematicState) -> VehicleTelemetry:
         qw, qx, qy, qz = s.qw, s.qx, s.qy, s.qz
-        roll, pitch, yaw, _, _, _, _ = attitude_terms(qw, qx, qy, qz, 0.0)
+        terms = attitude_terms(qw, qx, qy, qz, self._target_yaw)
+        if s is self._est:
+            self._attitude, self._attitude_yaw = terms, self._target_yaw
+        roll, pitch, yaw, _, _, _, _ = terms
         v = self.vehicle
-        # In the fields' order: built every step, and by keyword it takes twice as long.
-        return VehicleTelemetry(self._t_s, (s.n_m, s.e_m, s.d_m), (s.vn_m_s, s.ve_m_s, s.vd_m_s),
-                                roll, pitch, yaw, (qw, qx, qy, qz),
-                                (s.p_rad_s, s.q_rad_s, s.r_rad_s), (v.t1, v.t2, v.t3, v.t4),
-                                self._landed, self._armed, self._mode, self._failsafe,
-                                self._target, self._target_yaw)
+        # all fields in order, by tuple.__new__: half the time of the type's own __new__
+        return _new(VehicleTelemetry, (
+            self._t_s, (s.n_m, s.e_m, s.d_m), (s.vn_m_s, s.ve_m_s, s.vd_m_s), roll, pitch, yaw,
+            (qw, qx, qy, qz), (s.p_rad_s, s.q_rad_s, s.r_rad_s), (v.t1, v.t2, v.t3, v.t4),
+            self._landed, self._armed, self._mode, self._failsafe, self._target,
+            self._target_yaw))
