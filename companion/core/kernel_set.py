@@ -1,6 +1,7 @@
-"""The IPS's two kernel sets, one interface: :mod:`companion.core.kernels` (compiled with numba:
-lockstep, the scoreboard, replay) and :mod:`companion.core.kernels_opencv` (OpenCV and numpy:
-the real-time companion, without numba's memory). Both give the same results to the bit
+"""The core's two kernel sets (the IPS's per-pixel loops, the tracker's and the trajectory's
+hot loops), one interface: :mod:`companion.core.kernels` (compiled with numba: lockstep, the
+scoreboard, replay) and :mod:`companion.core.kernels_opencv` (OpenCV, numpy and Python: the
+real-time companion, without numba's memory). Both give the same results to the bit
 (docs/design.md, "Two kernel sets")."""
 
 from __future__ import annotations
@@ -12,6 +13,7 @@ from numpy.typing import NDArray
 
 U8 = NDArray[np.uint8]
 IntP = NDArray[np.intp]
+F64 = NDArray[np.float64]
 
 EXACT_COEFFICIENT = 2**14  # colour coefficients up to this keep float32 sums exact (< 2**24)
 
@@ -36,6 +38,17 @@ class Kernels(Protocol):
 
     def sector_sums(self, mask: U8, index: IntP, rows: IntP,
                     cols: IntP) -> tuple[int, int, int]: ...
+
+    def ring_sums(self, mask: U8, base: int, ring: IntP, bearing: F64, dr: IntP, dc: IntP,
+                  heading_rad: float, half_angle_rad: float) -> tuple[int, int, int]: ...
+
+    def nearest_on_polyline(self, segments: F64, north_m: float, east_m: float) -> float: ...
+
+    def rows_within(self, points: F64, north_m: float, east_m: float,
+                    dist2_m2: float) -> F64: ...
+
+    def far_from_all(self, north: F64, east: F64, points: F64,
+                     dist2_m2: float) -> NDArray[np.bool_]: ...
 
 
 def compiled() -> Kernels:

@@ -1,4 +1,4 @@
-"""The IPS's per-pixel kernels with OpenCV and numpy, without numba: the same functions, the
+"""The core's kernels with OpenCV, numpy and Python, without numba: the same functions, the
 same arguments, the same results to the bit as :mod:`companion.core.kernels`.
 
 What the real-time companion runs (``companion run``): numba's compiler and its LLVM take
@@ -13,12 +13,17 @@ arguments of the compiled kernels are accepted and, where OpenCV needs none, unu
 
 from __future__ import annotations
 
+import math
+
 import cv2
 import numpy as np
 from numpy.typing import NDArray
 
+from companion.core.angles import wrap_rad
+
 U8 = NDArray[np.uint8]
 IntP = NDArray[np.intp]
+F64 = NDArray[np.float64]
 
 
 def binarize(red: U8, green: U8, blue: U8, a: int, b: int, c: int, d: int, out: U8) -> None:
@@ -103,3 +108,42 @@ def sector_sums(mask: U8, index: IntP, rows: IntP, cols: IntP) -> tuple[int, int
     """(count, sum of rows, sum of cols) of the set pixels of ``mask`` at flat ``index``."""
     hit = mask.reshape(-1)[index] != 0
     return int(np.count_nonzero(hit)), int(rows[hit].sum()), int(cols[hit].sum())
+
+
+def ring_sums(mask: U8, base: int, ring: IntP, bearing: F64, dr: IntP, dc: IntP,
+              heading_rad: float, half_angle_rad: float) -> tuple[int, int, int]:
+    """(count, sum of dr, sum of dc) of the set pixels of ``mask`` at flat ``base + ring[i]``
+    whose ``bearing[i]`` lies within ``half_angle_rad`` of ``heading_rad``."""
+    near = np.abs(wrap_rad(bearing - heading_rad)) <= half_angle_rad
+    on = mask.reshape(-1)[base + ring[near]] > 0
+    return int(np.count_nonzero(on)), int(dr[near][on].sum()), int(dc[near][on].sum())
+
+
+def nearest_on_polyline(segments: F64, north_m: float, east_m: float) -> float:
+    """Arc length of the point nearest (north, east) on a polyline, 0 with no segment (rows:
+    start (north, east), its (d_north, d_east), max(length^2, 1e-12), length, arc length at the
+    start; the first nearest wins), in Python floats."""
+    best_d2, best_s = math.inf, 0.0
+    for an, ae, sn, se, len2, length, arc in segments.tolist():
+        u = ((north_m - an) * sn + (east_m - ae) * se) / len2
+        u = 0.0 if u < 0.0 else (1.0 if u > 1.0 else u)
+        dn, de = an + u * sn - north_m, ae + u * se - east_m
+        d2 = dn * dn + de * de
+        if d2 < best_d2:
+            best_d2, best_s = d2, arc + u * length
+    return best_s
+
+
+def rows_within(points: F64, north_m: float, east_m: float, dist2_m2: float) -> F64:
+    """The rows (north, east) of ``points`` (n, 2) within sqrt(``dist2_m2``) of (north, east),
+    in order."""
+    d2 = (points[:, 0] - north_m) ** 2 + (points[:, 1] - east_m) ** 2
+    return points[d2 <= dist2_m2]
+
+
+def far_from_all(north: F64, east: F64, points: F64, dist2_m2: float) -> NDArray[np.bool_]:
+    """Which (north[i], east[i]) lie farther than sqrt(``dist2_m2``) from every row of
+    ``points`` (n, 2) (a NaN distance: not far, as numpy's min propagates NaN)."""
+    dn, de = north[:, None] - points[None, :, 0], east[:, None] - points[None, :, 1]
+    far: NDArray[np.bool_] = (dn * dn + de * de).min(axis=1) > dist2_m2
+    return far

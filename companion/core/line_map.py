@@ -18,8 +18,8 @@ import math
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.core import kernels
 from companion.core.angles import wrap_rad
+from companion.core.kernel_set import Kernels, compiled
 from companion.core.params import TrajectoryParams
 
 Points = NDArray[np.float64]
@@ -32,7 +32,9 @@ class LineMap:
     queries run on Python floats, which is faster than numpy at that size.
     """
 
-    def __init__(self, points_ne: Points) -> None:
+    def __init__(self, points_ne: Points, kernels: Kernels | None = None) -> None:
+        """``kernels``: the set whose nearest_on_polyline projects (default: compiled)."""
+        self._kernels = kernels or compiled()
         self.points = np.asarray(points_ne, np.float64).reshape(-1, 2)
         self._pts = [(float(n), float(e)) for n, e in self.points]
         self._seg = [(b[0] - a[0], b[1] - a[1]) for a, b in itertools.pairwise(self._pts)]
@@ -55,7 +57,7 @@ class LineMap:
     def project(self, north_m: float, east_m: float) -> float:
         """Arc length of the map's point nearest (north, east) (0 for a one-point map)."""
         # compiled: half the time of the loop in Python (7 segments), the same floats
-        return kernels.nearest_on_polyline(self._proj, north_m, east_m)
+        return self._kernels.nearest_on_polyline(self._proj, north_m, east_m)
 
     def point_at(self, s_m: float) -> tuple[float, float]:
         """The map's point at arc length ``s_m`` (clamped to the map)."""
@@ -93,7 +95,7 @@ class LineMap:
     def truncated(self, s_m: float) -> LineMap:
         """The map up to arc length ``s_m``."""
         i, _ = self._locate(s_m)
-        return LineMap(np.vstack([self.points[: i + 1], [self.point_at(s_m)]]))
+        return LineMap(np.vstack([self.points[: i + 1], [self.point_at(s_m)]]), self._kernels)
 
     def turn_angles(self, window_m: float) -> Points:
         """At each vertex, the heading change between the map ``window_m`` before and after it
@@ -123,8 +125,11 @@ class LineMap:
 class PixelChain:
     """Chains the line pixels of an eroded mask from a start point, ring by ring."""
 
-    def __init__(self, params: TrajectoryParams, width_px: int, height_px: int) -> None:
+    def __init__(self, params: TrajectoryParams, width_px: int, height_px: int,
+                 kernels: Kernels | None = None) -> None:
+        """``kernels``: the set whose ring_sums takes a step (default: compiled)."""
         self.params = params
+        self._kernels = kernels or compiled()
         self.width_px, self.height_px = width_px, height_px
         r = params.step_px * width_px / 160
         span = math.ceil(r + 1)
@@ -154,7 +159,7 @@ class PixelChain:
                 break
             # the line pixels on the ring within half_angle_rad of the heading (compiled: a
             # fifth of the time of numpy's passes over the ring per trace)
-            count, rows, cols = kernels.ring_sums(
+            count, rows, cols = self._kernels.ring_sums(
                 mask, r0 * self.width_px + c0, self._ring_flat, self._bearing, self._dr,
                 self._dc, heading, p.half_angle_rad)
             if count < p.min_ring_px:

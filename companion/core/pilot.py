@@ -114,7 +114,7 @@ class Pilot:
 
     def __init__(self, params: PilotParams, width_px: int, height_px: int,
                  kernels: Kernels | None = None) -> None:
-        """``kernels``: the IPS's kernel set (default: compiled; the decisions are the same)."""
+        """``kernels``: the core's kernel set (default: compiled; the decisions are the same)."""
         self.params = params
         self.ips = ImageProcessor(params.ips, width_px, height_px, kernels)
         self.tracker: PathTracker | None = None
@@ -123,7 +123,7 @@ class Pilot:
         self.chain: PixelChain | None = None  # redline's trajectory: map the line, follow it
         self.carrot: CarrotFollower | None = None
         if params.trajectory.enabled:
-            self.chain = PixelChain(params.trajectory, width_px, height_px)
+            self.chain = PixelChain(params.trajectory, width_px, height_px, self.ips.kernels)
             self.carrot = CarrotFollower(params.trajectory)
         self.hough: HoughFollower | None = None  # the peer baseline replaces IPS and planner
         if params.algorithm == "hough":
@@ -273,7 +273,7 @@ class Pilot:
         rc = np.array(max(chains, key=len))  # the first of the longest: past a sharp corner too
         r0, c0 = result.centre_rc
         north, east = self.tracker.floor_ne(telemetry, r0 - rc[:, 0], rc[:, 1] - c0)
-        return LineMap(np.column_stack([north, east]))
+        return LineMap(np.column_stack([north, east]), self.ips.kernels)
 
     def _hold_here(self, telemetry: Telemetry) -> Setpoint:
         north, east, _ = telemetry.position_ned_m

@@ -25,10 +25,10 @@ import cv2
 import numpy as np
 from numpy.typing import NDArray
 
-from companion.core import kernels
 from companion.core.angles import wrap_rad
 from companion.core.disc_erosion import DiscErosion, kernel_rows
 from companion.core.ips import ImageProcessor, IpsResult
+from companion.core.kernel_set import Kernels
 from companion.core.marker_blobs import blobs, expected_diameter_px, is_marker_shaped
 from companion.core.params import CameraGeometry, TrackingParams
 from companion.core.types import Telemetry
@@ -51,8 +51,9 @@ class FlownPath:
     samples, in a ring buffer (a search costs one vectorised pass, whatever the flight's length).
     """
 
-    def __init__(self, spacing_m: float, max_points: int) -> None:
+    def __init__(self, spacing_m: float, max_points: int, kernels: Kernels) -> None:
         self._spacing_m = spacing_m
+        self._kernels = kernels
         self._points = np.empty((max_points, 2))
         self._count = 0  # samples stored, up to max_points
         self._next = 0  # where the next sample goes (over the oldest once full)
@@ -68,7 +69,7 @@ class FlownPath:
 
     def near(self, north_m: float, east_m: float, radius_m: float) -> NDArray[np.float64]:
         """(N, 2) samples within ``radius_m`` of a position, in no particular order."""
-        return kernels.rows_within(self._points[: self._count], north_m, east_m,
+        return self._kernels.rows_within(self._points[: self._count], north_m, east_m,
                                    radius_m * radius_m)  # compiled: the same floats
 
 
@@ -95,8 +96,9 @@ class PathTracker:
         self._bearing = np.arctan2(self._right_px, self._fwd_px)
         radius = max(1, round(params.marker_erosion_px * width_px / 160))
         ellipse = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+        self._kernels = ips.kernels
         self._disc = DiscErosion(kernel_rows(np.asarray(ellipse, np.uint8)), height_px, width_px,
-                                 ips.kernels)
+                                 self._kernels)
         square = round(ips.params.erosion_px * width_px / ips.params.reference_width_px)
         self._eroded_px = max(square - 1, 0) + 2 * radius  # what both erosions take off a disc
         self._prev_bearing: float | None = None
@@ -104,7 +106,7 @@ class PathTracker:
         # put on the floor only when a marker is looked for
         self._line_seen: tuple[Telemetry, float, float] | None = None
         self.beyond = False  # the latest VTP lies toward a line outside the annulus
-        self.path = FlownPath(params.path_spacing_m, params.path_points)
+        self.path = FlownPath(params.path_spacing_m, params.path_points, self._kernels)
 
     def reset(self) -> None:
         self._prev_bearing = None
@@ -215,7 +217,7 @@ class PathTracker:
                flown: NDArray[np.float64]) -> NDArray[np.bool_]:
         """Which floor points lie farther than ``flown_width_m`` from every flown sample."""
         # compiled, without the (points x samples) matrix of squared distances: the same floats
-        return kernels.far_from_all(north, east, flown, self.params.flown_width_m**2)
+        return self._kernels.far_from_all(north, east, flown, self.params.flown_width_m**2)
 
     def _arc(self, idx: NDArray[np.intp], centre: float | None) -> NDArray[np.intp]:
         """The one arc of the annulus that is the way on, of the candidate pixels ``idx``.

@@ -166,17 +166,10 @@ class Autopilot:
         """Climb to ``altitude_m`` above the floor (None/NaN: the rules' take-off altitude)."""
         r = self.rules
         alt = r.takeoff_altitude_m if altitude_m is None or math.isnan(altitude_m) else altitude_m
-        if not self._armed:
-            return self._refuse(t_s, r.takeoff_refusal, "Takeoff denied: arm the vehicle first")
-        if self._landed != LandedState.ON_GROUND:
-            return self._refuse(t_s, r.takeoff_refusal, "Takeoff denied: already flying")
-        if r.takeoff_in_offboard and self._mode != FlightMode.OFFBOARD:
-            return self._refuse(
-                t_s, r.takeoff_refusal, "Takeoff denied: switch to GUIDED (offboard) mode first"
-            )
-        if not (math.isfinite(alt) and 0.1 <= alt <= 10.0):
-            return self._refuse(t_s, r.takeoff_refusal, f"Takeoff denied: altitude {alt} m "
-                                "must be 0.1..10 m above the floor")
+        refusal = r.takeoff_denied(self._armed, self._landed is _ON_GROUND,
+                                   self._mode is _OFFBOARD, alt)
+        if refusal is not None:
+            return self._refuse(t_s, r.takeoff_refusal, refusal)
         self._setpoints.take_off_here(self._est, alt, self.vehicle.d_m, self._current_yaw())
         self._landed = LandedState.TAKEOFF
         if not r.takeoff_in_offboard:
@@ -209,17 +202,11 @@ class Autopilot:
             return self._accept(clear_failsafe=True)
         if self._mode == FlightMode.OFFBOARD:
             return self._accept()
-        r = self.rules
-        if r.offboard_requires_stream and not self._stream.streaming(t_s):
-            return self._refuse(
-                t_s,
-                CommandResult.TEMPORARILY_REJECTED,
-                f"Offboard refused: stream position setpoints at > {r.offboard_stream_rate_hz:g} "
-                f"Hz for {r.offboard_stream_window_s:g} s before switching "
-                f"(got {self._stream.count} in the last {r.offboard_stream_window_s:g} s)",
-            )
+        refusal = self._stream.refusal(t_s)
+        if refusal is not None:
+            return self._refuse(t_s, CommandResult.TEMPORARILY_REJECTED, refusal)
         self._leave_takeoff()
-        if not r.offboard_uses_streamed_target:
+        if not self.rules.offboard_uses_streamed_target:
             self._setpoints.offboard_here(self._est, self._current_yaw())
         self._mode = FlightMode.OFFBOARD
         return self._accept(clear_failsafe=True)

@@ -37,10 +37,14 @@ class SetpointStream:
             return False
         return len(self._times) > r.offboard_stream_rate_hz * r.offboard_stream_window_s
 
-    @property
-    def count(self) -> int:
-        """Setpoints in the window, as of the last :meth:`record` or :meth:`streaming`."""
-        return len(self._times)
+    def refusal(self, t_s: float) -> str | None:
+        """Why OFFBOARD is refused now, if it is (no stream, when the rules need one)."""
+        r = self.rules
+        if not r.offboard_requires_stream or self.streaming(t_s):
+            return None
+        return (f"Offboard refused: stream position setpoints at > {r.offboard_stream_rate_hz:g} "
+                f"Hz for {r.offboard_stream_window_s:g} s before switching "
+                f"(got {len(self._times)} in the last {r.offboard_stream_window_s:g} s)")
 
     def lost(self, t_s: float) -> bool:
         """Silent for longer than the loss timeout (never, without one)."""

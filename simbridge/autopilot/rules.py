@@ -69,6 +69,19 @@ class AutopilotRules:
         if bad:
             raise AutopilotError(f"AutopilotRules {self.name!r}: " + "; ".join(bad))
 
+    def takeoff_denied(self, armed: bool, on_ground: bool, in_offboard: bool,
+                       altitude_m: float) -> str | None:
+        """Why a take-off to ``altitude_m`` is refused now, if it is."""
+        if not armed:
+            return "Takeoff denied: arm the vehicle first"
+        if not on_ground:
+            return "Takeoff denied: already flying"
+        if self.takeoff_in_offboard and not in_offboard:
+            return "Takeoff denied: switch to GUIDED (offboard) mode first"
+        if not (math.isfinite(altitude_m) and 0.1 <= altitude_m <= 10.0):
+            return f"Takeoff denied: altitude {altitude_m} m must be 0.1..10 m above the floor"
+        return None
+
     @classmethod
     def px4(cls, **overrides: Any) -> AutopilotRules:
         """PX4 (around v1.14) defaults; keyword arguments override fields."""

@@ -99,3 +99,31 @@ def test_the_recorded_flights_decide_the_same_with_the_opencv_kernels(log: str) 
             assert pilot.step(call.t_s, call.telemetry) == call.decision, call.t_s
             steps += 1
     assert steps > 100
+
+
+@pytest.mark.parametrize("seed", range(4))
+def test_the_tracker_and_trajectory_loops_agree_on_random_inputs(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    mask = blobs(rng, 120, 160)
+    ring = rng.integers(-400, 400, 60)
+    bearing = rng.uniform(-4.0, 4.0, 60)
+    dr, dc = rng.integers(-3, 4, 60), rng.integers(-3, 4, 60)
+    for heading in rng.uniform(-7.0, 7.0, 20):
+        args = (mask, 60 * 160 + 80, ring, bearing, dr, dc, float(heading), 0.6)
+        assert compiled.ring_sums(*args) == opencv.ring_sums(*args)
+    pts = rng.normal(0.0, 1.0, (9, 2))
+    seg = np.diff(pts, axis=0)
+    length = np.hypot(seg[:, 0], seg[:, 1])
+    segments = np.column_stack([pts[:-1], seg, np.maximum(length**2, 1e-12), length,
+                                np.concatenate([[0.0], np.cumsum(length)[:-1]])])
+    flown = rng.normal(0.0, 1.0, (50, 2))
+    north, east = rng.normal(0.0, 1.0, 40), rng.normal(0.0, 1.0, 40)
+    north[3] = np.nan  # a NaN distance is not far
+    for n, e in rng.normal(0.0, 1.5, (20, 2)):
+        assert compiled.nearest_on_polyline(segments, n, e) == opencv.nearest_on_polyline(
+            segments, n, e)
+        assert np.array_equal(compiled.rows_within(flown, n, e, 0.5),
+                              opencv.rows_within(flown, n, e, 0.5))
+    far = compiled.far_from_all(north, east, flown, 0.05)
+    assert np.array_equal(far, opencv.far_from_all(north, east, flown, 0.05))
+    assert 0 < np.count_nonzero(far) < far.size and not far[3]
