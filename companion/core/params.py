@@ -134,6 +134,12 @@ class TrackingParams:
     marker_damping_s: float = 0.3  # END_MARKER setpoint: the marker minus this x velocity
     marker_integral_per_s: float = 0.5  # ... plus this x the integral of the remaining error
     marker_integral_max_m: float = 0.05  # ... up to this far (ArduPilot stops ~2 cm short)
+    # END_MARKER descends while it centres: to this body height over the marker, and no lower
+    # than it plus marker_descent_slope x the distance to the marker (the marker stays in view;
+    # ours: the landing then starts lower). Centred is judged in metres: the planner's
+    # centred_px at its height_m, whatever the height.
+    marker_height_m: float = 0.45
+    marker_descent_slope: float = 2.0
     marker_diameter_m: float = 0.20  # the end marker's disc (docs/algorithm.md, "The scene")
     # A marker's survivor is round: principal axes within this ratio (ours: the disc's measures
     # 1.05-1.14 at 0.7-1 m, the hairpin's apex wedge 6.6; docs/algorithm.md, "The marker's shape")
@@ -170,6 +176,8 @@ class TrackingParams:
         _check(0 <= self.marker_damping_s <= 2, "marker_damping_s must be in 0..2")
         _check(0 <= self.marker_integral_per_s <= 5, "marker_integral_per_s must be in 0..5")
         _check(0 <= self.marker_integral_max_m <= 0.5, "marker_integral_max_m must be in 0..0.5")
+        _check(0.3 <= self.marker_height_m <= 10, "marker_height_m must be in 0.3..10")
+        _check(self.marker_descent_slope >= 0, "marker_descent_slope must be >= 0")
 
 
 @dataclass(frozen=True)

@@ -16,6 +16,7 @@ mission, the envelope and the holds stay.
 
 from __future__ import annotations
 
+import math
 from typing import Protocol
 
 import numpy as np
@@ -158,7 +159,8 @@ class Pilot:
             r = self._latest
             error = r.marker_error_px
             if self.tracker and self._marker_ne is not None:  # centred over it, tilt or not
-                error = self.tracker.level_error_px(telemetry, *self._marker_ne)
+                error = self.tracker.level_error_px(telemetry, *self._marker_ne,
+                                                    self.params.planner.height_m)
             vision = VisionFlags(r.flag_vtp, r.flag_marker, error)
             self._unseen = False
         state = self._update(t_s, telemetry, vision, refusal)
@@ -224,6 +226,15 @@ class Pilot:
         north, east = self.tracker.floor_ne(telemetry, r0 - rc[:, 0], rc[:, 1] - c0)
         return LineMap(np.column_stack([north, east]))
 
+    def _marker_height(self, telemetry: Telemetry) -> float:
+        """END_MARKER's body height: lower as the marker comes nearer (docs/algorithm.md,
+        'Redline's trajectory')."""
+        assert self._marker_ne is not None
+        t = self.params.tracking
+        north, east, _ = telemetry.position_ned_m
+        off = math.hypot(self._marker_ne[0] - north, self._marker_ne[1] - east)
+        return min(t.marker_height_m + t.marker_descent_slope * off, self.params.planner.height_m)
+
     def _hold_here(self, telemetry: Telemetry) -> Setpoint:
         north, east, _ = telemetry.position_ned_m
         assert self._yaw_rad is not None
@@ -255,7 +266,7 @@ class Pilot:
             return lead_setpoint(telemetry, error, p.alpha_m_per_px, height, self._yaw_rad)
         if state is _END_MARKER and self.tracker and self._marker_ne is not None:
             north, east = self._approach.target_ne(t_s, telemetry, self._marker_ne)
-            return Setpoint(north, east, -p.height_m, self._yaw_rad)
+            return Setpoint(north, east, -self._marker_height(telemetry), self._yaw_rad)
         if state is _END_MARKER and r is not None:
             return lead_setpoint(
                 telemetry, r.marker_error_px, p.beta_m_per_px, p.height_m, self._yaw_rad

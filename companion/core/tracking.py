@@ -116,7 +116,11 @@ class PathTracker:
 
     def m_per_px(self, telemetry: Telemetry) -> float:
         """Floor metres per pixel near the image centre at the vehicle's height."""
-        return max(telemetry.height_m - self.camera.below_body_m, 0.05) / self.focal_px
+        return self.m_per_px_at(telemetry.height_m)
+
+    def m_per_px_at(self, height_m: float) -> float:
+        """Floor metres per pixel near the image centre at body height ``height_m``."""
+        return max(height_m - self.camera.below_body_m, 0.05) / self.focal_px
 
     def floor_ne(
         self, telemetry: Telemetry, fwd_px: NDArray[np.float64], right_px: NDArray[np.float64]
@@ -140,10 +144,11 @@ class PathTracker:
         return float(north[0]), float(east[0])
 
     def level_error_px(
-        self, telemetry: Telemetry, north_m: float, east_m: float
+        self, telemetry: Telemetry, north_m: float, east_m: float, height_m: float | None = None
     ) -> tuple[float, float]:
-        """(e_x, e_y) a level camera would see a floor point with, at the vehicle's position."""
-        k = self.m_per_px(telemetry)
+        """(e_x, e_y) a level camera would see a floor point with, at the vehicle's position
+        and ``height_m`` (None: the vehicle's height)."""
+        k = self.m_per_px_at(telemetry.height_m if height_m is None else height_m)
         c, s = math.cos(telemetry.yaw_rad), math.sin(telemetry.yaw_rad)
         dn, de = north_m - telemetry.position_ned_m[0], east_m - telemetry.position_ned_m[1]
         return (c * dn + s * de) / k, (-s * dn + c * de) / k

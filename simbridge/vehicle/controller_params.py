@@ -38,6 +38,10 @@ class MinidroneParams(ControllerParams):
     name: str = "simulink"
     xy_speed_max_m_s: float = 0.6  # ours: the lead is clipped to v_max * D / P (0.25 m);
     # the paper flies at 0.25-0.4 m/s, and a larger lead makes this underdamped loop overshoot
+    # A target's feed-forward velocity may take the speed up to this: the position loop's part
+    # stays within xy_speed_max_m_s (ours; PX4 and ArduPilot likewise let the feed-forward fly
+    # up to the vehicle's own limit; the 20 degree tilt takes the Mambo past it within 1 s)
+    feed_forward_speed_max_m_s: float = 0.6
     z_speed_up_max_m_s: float = 1.0  # ours, via an altitude-error clip of v_max * D_z / P_z
     z_speed_down_max_m_s: float = 1.0  # ours, same
     tilt_max_rad: float = math.radians(20.0)  # ours: the small-angle range the gains assume
@@ -52,6 +56,12 @@ class MinidroneParams(ControllerParams):
     z_i_band_m: float = 0.1  # the altitude integrator runs only within this error (ours: no
     # wind-up during a climb; a 10 % thrust error needs 8 cm of P, inside the band)
     thrust_max_fraction: float = 0.92  # of 4 x max rotor thrust (Minidrone model)
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        if self.feed_forward_speed_max_m_s < self.xy_speed_max_m_s:
+            raise ControllerError(f"{self.name}: feed_forward_speed_max_m_s must be >= "
+                                  "xy_speed_max_m_s")
 
 
 @dataclass(frozen=True)

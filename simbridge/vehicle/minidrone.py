@@ -24,7 +24,8 @@ class MinidroneGains:
 
     lead_max_m: float  # the lead clip, v_max * D / P, is the speed limit
     lead_max2_m2: float
-    xy_v_max: float  # m/s: a feed-forward's horizontal limit, the same speed
+    xy_v_max: float  # m/s: the position loop's own speed with a feed-forward, the same speed
+    ff_v_max: float  # m/s: the loop's speed plus the feed-forward, at most this
     z_v_min: float  # m/s, down positive: a feed-forward's vertical limits, the climb and
     z_v_max: float  # descent speeds
     xy_p: float
@@ -64,6 +65,7 @@ class MinidroneGains:
         z_i_max = p.z_i_max_n / zi if zi > 0 else 0.0
         return cls(
             lead_max_m=lead, lead_max2_m2=lead * lead, xy_v_max=p.xy_speed_max_m_s,
+            ff_v_max=p.feed_forward_speed_max_m_s,
             z_v_min=-p.z_speed_up_max_m_s, z_v_max=p.z_speed_down_max_m_s,
             xy_p=p.xy_p_rad_m, xy_d=p.xy_d_rad_m_s,
             tilt_min_rad=-p.tilt_max_rad, tilt_max_rad=p.tilt_max_rad,
@@ -116,10 +118,11 @@ class MinidroneController:
                 en *= k
                 ee *= k
         else:  # the D terms damp the velocity error; the loop's own speed, P / D x the error,
-            # keeps priority within the speed limit (docs/algorithm.md, 'Velocity feed-forward')
+            # within the lead clip's speed, keeps priority within the feed-forward's limit
+            # (docs/algorithm.md, 'Velocity feed-forward')
             fn, fe, fd = target_velocity_ned_m_s
             r = kxy / dxy
-            sn, se = add_within(r * en, r * ee, fn, fe, g.xy_v_max)
+            sn, se = add_within(r * en, r * ee, fn, fe, g.ff_v_max)
             en, ee = (sn - fn) / r, (se - fe) / r
             vn -= fn
             ve -= fe
