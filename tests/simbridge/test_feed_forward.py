@@ -8,6 +8,7 @@ import math
 import pytest
 
 from simbridge.vehicle.controller import create_controller
+from simbridge.vehicle.controller_params import ControllerError, ControllerParams, MinidroneParams
 from simbridge.vehicle.feed_forward import add_within
 from simbridge.vehicle.quadrotor import MamboParams, Quadrotor
 
@@ -41,21 +42,34 @@ def test_a_moving_target_is_tracked_with_a_third_of_the_lag_or_less(
     assert with_ff < without / 3
 
 
-@pytest.mark.parametrize(("preset", "speed_max"), [("simulink", 0.6), ("px4", 12.0)])
-def test_a_feed_forward_faster_than_the_limit_is_flown_at_the_limit(
-        preset: str, speed_max: float) -> None:
+def _speeds(controller: str | ControllerParams, fast: float) -> list[float]:
+    """The vehicle's speeds over 6 s behind a target (and feed-forward) moving at ``fast``."""
     params = MamboParams()
     v = Quadrotor(params, (0.0, 0.0, -1.0))
     v.t1 = v.t2 = v.t3 = v.t4 = params.hover_thrust_per_rotor_n
-    c = create_controller(preset, params)
+    c = create_controller(controller, params)
     speeds = []
     for k in range(round(6.0 / DT)):
-        fast = 2.0 * speed_max
         v.step(DT, c.update(DT, v, (fast * k * DT, 0.0, -1.0), 0.0, (fast, 0.0, 0.0)))
         speeds.append(math.hypot(v.vn_m_s, v.ve_m_s))
+    return speeds
+
+
+@pytest.mark.parametrize(("preset", "speed_max"), [("simulink", 0.6), ("px4", 12.0)])
+def test_a_feed_forward_faster_than_the_limit_is_flown_at_the_limit(
+        preset: str, speed_max: float) -> None:
+    speeds = _speeds(preset, 2.0 * speed_max)
     # the limit is on the velocity setpoint: the cascade's velocity loop overshoots it a little
     assert max(speeds) <= speed_max * (1.02 if preset == "simulink" else 1.15)
     assert speeds[-1] > 0.9 * speed_max
+
+
+def test_the_minidrone_s_feed_forward_limit_is_its_own_and_no_lower_than_its_lead_clip(
+        ) -> None:
+    speeds = _speeds(MinidroneParams(feed_forward_speed_max_m_s=1.2), 2.4)
+    assert max(speeds) <= 1.2 * 1.02 and speeds[-1] > 0.9 * 1.2  # past the 0.6 m/s lead clip
+    with pytest.raises(ControllerError, match="feed_forward_speed_max_m_s"):
+        MinidroneParams(feed_forward_speed_max_m_s=0.5)
 
 
 def test_the_position_loop_keeps_priority_over_the_feed_forward_at_the_limit() -> None:
