@@ -131,9 +131,7 @@ class TrackingParams:
     marker_erosion_px: int = 6  # disc radius at 160 px width, on the eroded mask
     marker_min_px: int = 20  # smallest surviving blob taken for the marker
     land_speed_max_m_s: float = 0.05  # centred and slower than this: land
-    # END_MARKER setpoint: the marker minus this x velocity (ours; 0.3 centred 0.8 s later on
-    # the default track, docs/algorithm.md, 'Redline's trajectory')
-    marker_damping_s: float = 0.45
+    marker_damping_s: float = 0.45  # END_MARKER: the marker less this x velocity (0.3: slower)
     marker_integral_per_s: float = 0.5  # ... plus this x the integral of the remaining error
     marker_integral_max_m: float = 0.05  # ... up to this far (ArduPilot stops ~2 cm short)
     # END_MARKER descends while it centres: to this body height over the marker, and no lower
