@@ -1,10 +1,13 @@
 """Redline's follower: a carrot that moves along the mapped line at the planned speed
 (docs/algorithm.md, 'Redline's trajectory').
 
-Every planner step the carrot advances by the profile's speed x dt along the newest
+Every planner step the carrot advances by the planned speed x dt along the newest
 :class:`~companion.core.line_map.LineMap`, kept within ``lag_max_m`` behind and
 ``lead_max_m`` ahead of the vehicle's own point on the map; a new map takes the carrot over
-where it is on the floor. The setpoint's feed-forward velocity is the carrot's. Its position
+where it is on the floor. The planned speed is the profile's where the vehicle will be
+``speed_lead_s`` from now, at its speed: the stopping rule holds for the vehicle, not for the
+carrot ahead of it, and braking starts that much early. The setpoint's feed-forward velocity
+is the carrot's, at that speed. Its position
 is the carrot, moved across the line by ``cross_gain`` x the vehicle's offset from it, plus
 ``autopilot_lag_s`` x v_carrot + ``velocity_damping_s`` x (v_carrot - v_vehicle): a
 position-only PD loop with D/P = ``autopilot_lag_s`` then flies the carrot's velocity, with
@@ -68,12 +71,14 @@ class CarrotFollower:
         dt = 0.0 if self._last_s is None else min(max(t_s - self._last_s, 0.0), 0.1)
         s = s_vehicle if self._carrot_s is None else self._carrot_s + self._carrot_v * dt
         s = min(max(s, s_vehicle - p.lag_max_m), s_vehicle + p.lead_max_m, line.length_m)
-        speed = profile.speed_at(s)
+        vel_n, vel_e, _ = telemetry.velocity_ned_m_s
+        # the stopping rule at the vehicle, where it will be speed_lead_s from now
+        v_now = (vel_n * vel_n + vel_e * vel_e) ** 0.5
+        speed = profile.speed_at(s_vehicle + v_now * p.speed_lead_s)
         self._carrot_s, self._carrot_v, self._last_s = s, speed, t_s
         cn, ce, dn, de = line.pose_at(s)
         vn, ve = speed * dn, speed * de
         lag, damp = p.autopilot_lag_s, p.velocity_damping_s
-        vel_n, vel_e, _ = telemetry.velocity_ned_m_s
         across = p.cross_gain * ((ce - east) * dn - (cn - north) * de)  # left of the line: > 0
         return Setpoint(cn - across * de + lag * vn + damp * (vn - vel_n),
                         ce + across * dn + lag * ve + damp * (ve - vel_e),

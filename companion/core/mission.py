@@ -11,7 +11,9 @@ The hold time counts from the first loss until the mission has run ``recovered_s
 one, so a vehicle that loses and re-finds the line's end over and over still lands. A take-off
 that reaches the hover height but sees no line within ``line_search_s`` lands (SAFE_LANDING).
 A pilot that searches for a lost line (Redline's tracker climbs to widen its view) gives that
-hold its own length, ``search_hold_s``; every other hold lasts ``lost_hold_s``.
+hold its own length, ``search_hold_s``; every other hold lasts ``lost_hold_s``. Such a pilot
+sees only line not yet flown, so a line in view while it holds for a lost marker resumes
+FOLLOWING: that marker was a blob beside the way on (docs/algorithm.md, 'Redline's trajectory').
 """
 
 from __future__ import annotations
@@ -167,5 +169,6 @@ class MissionStateMachine:
         elif s is MissionState.HOLDING:
             if v.flag_marker and (not v.flag_vtp or self._held_from is MissionState.END_MARKER):
                 self._enter(t_s, MissionState.END_MARKER)
-            elif v.flag_vtp and self._held_from is not MissionState.END_MARKER:
+            elif v.flag_vtp and (self._held_from is not MissionState.END_MARKER
+                                 or self._search_hold_s is not None):
                 self._enter(t_s, MissionState.FOLLOWING)

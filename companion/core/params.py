@@ -134,10 +134,9 @@ class TrackingParams:
     marker_damping_s: float = 0.45  # END_MARKER: the marker less this x velocity (0.3: slower)
     marker_integral_per_s: float = 0.5  # ... plus this x the integral of the remaining error
     marker_integral_max_m: float = 0.05  # ... up to this far (ArduPilot stops ~2 cm short)
-    # END_MARKER descends while it centres: to this body height over the marker, and no lower
-    # than it plus marker_descent_slope x the distance to the marker (the marker stays in view;
-    # ours: the landing then starts lower). Centred is judged in metres: the planner's
-    # centred_px at its height_m, whatever the height.
+    # END_MARKER descends as it centres: to this body height, no lower than it + the slope x the
+    # distance to the marker (which stays in view; ours: the landing starts lower). Centred is
+    # judged in metres: the planner's centred_px at its height_m, whatever the height.
     marker_height_m: float = 0.45
     marker_descent_slope: float = 2.0
     marker_diameter_m: float = 0.20  # the end marker's disc (docs/algorithm.md, "The scene")
@@ -193,14 +192,14 @@ class TrajectoryParams:
     back_steps: int = 3  # steps from the VTP back towards the vehicle (the VTP is 27 px out)
     ahead_steps: int = 12  # steps on from the VTP (the image edge stops the chain first)
     reuse_heading_m: float = 0.1  # the chain starts along the last map where it is this near
-    speed_max_m_s: float = 0.6  # on a straight
+    speed_max_m_s: float = 0.7  # on a straight (ours; 0.8 lost missions, docs/algorithm.md)
     corner_speed_m_s: float = 0.2  # at a corner of corner_full_rad or sharper
     corner_full_rad: float = math.radians(60)  # the corner cap falls linearly up to this turn
     corner_window_m: float = 0.08  # a vertex's turn: heading change over this either side
     # braking the rule assumes: the competition's loop with velocity_damping_s has a velocity
-    # time constant of 1 / (5 g D) = 0.2 s and a 20 degree tilt (3.6 m/s^2); 0.7 keeps a
-    # margin (ours; default track: 0.5 flies 0.4 s slower, 1.0 lands 0.6 cm farther off)
-    brake_m_s2: float = 0.7
+    # time constant of 1 / (5 g D) = 0.2 s and a 20 degree tilt (3.6 m/s^2); 0.6 keeps a
+    # margin (ours; 0.7 overshot a corner of random track 7 onto a distractor's loose line)
+    brake_m_s2: float = 0.6
     lead_max_m: float = 0.2  # the carrot at most this far along the line ahead of the vehicle
     lag_max_m: float = 0.1  # ... and at most this far behind it
     # The setpoint leads the carrot by this x its velocity: what a position-only autopilot lags
@@ -213,6 +212,7 @@ class TrajectoryParams:
     # feedback D (1 + this / autopilot_lag_s) = 5 D, which damps its ringing (ours)
     velocity_damping_s: float = 1.68
     cross_gain: float = 2.0  # the carrot's offset across the line counts 1 + this (ours)
+    speed_lead_s: float = 0.2  # the speed flown: the profile's where the vehicle is this later
     stall_m: float = 0.02  # the vehicle this near the map's end: the paper's lead at the VTP
     marker_end_m: float = 0.15  # a map ending within this beyond the marker ends at its centre
 
@@ -232,6 +232,7 @@ class TrajectoryParams:
         _check(0 <= self.autopilot_lag_s <= 2, "autopilot_lag_s must be in 0..2")
         _check(0 <= self.velocity_damping_s <= 5, "velocity_damping_s must be in 0..5")
         _check(0 <= self.cross_gain <= 5, "cross_gain must be in 0..5")
+        _check(0 <= self.speed_lead_s <= 1, "speed_lead_s must be in 0..1")
         _check(self.marker_end_m >= 0 and self.stall_m >= 0, "marker_end_m, stall_m >= 0")
 
 

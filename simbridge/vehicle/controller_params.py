@@ -39,9 +39,9 @@ class MinidroneParams(ControllerParams):
     xy_speed_max_m_s: float = 0.6  # ours: the lead is clipped to v_max * D / P (0.25 m);
     # the paper flies at 0.25-0.4 m/s, and a larger lead makes this underdamped loop overshoot
     # A target's feed-forward velocity may take the speed up to this: the position loop's part
-    # stays within xy_speed_max_m_s (ours; PX4 and ArduPilot likewise let the feed-forward fly
-    # up to the vehicle's own limit; the 20 degree tilt takes the Mambo past it within 1 s)
-    feed_forward_speed_max_m_s: float = 0.6
+    # stays within xy_speed_max_m_s, as PX4 and ArduPilot fly a feed-forward up to the
+    # vehicle's own limit (ours: the redline trajectory's 0.7 m/s; docs/algorithm.md)
+    feed_forward_speed_max_m_s: float = 0.7
     z_speed_up_max_m_s: float = 1.0  # ours, via an altitude-error clip of v_max * D_z / P_z
     z_speed_down_max_m_s: float = 1.0  # ours, same
     tilt_max_rad: float = math.radians(20.0)  # ours: the small-angle range the gains assume

@@ -77,6 +77,16 @@ def test_marker_lost_holds_and_only_the_marker_resumes() -> None:
     assert m.update(0.8, tel(), marker(5.0, 0.0), 0.8) is MissionState.END_MARKER
 
 
+def test_a_tracker_s_marker_lost_with_new_line_in_view_resumes_following() -> None:
+    """Redline's tracker (a searching pilot) sees only line not yet flown: a 'marker' lost with
+    such a line in view was a blob beside the way on, and the mission follows on."""
+    m = MissionStateMachine(MissionParams(lost_hold_s=2.0), PlannerParams(), search_hold_s=6.0)
+    m.update(0.0, tel(), LINE, 0.0)
+    m.update(0.2, tel(), marker(8.0, 0.0), 0.2)
+    assert m.update(0.4, tel(), NOTHING, 0.4) is MissionState.HOLDING
+    assert m.update(0.6, tel(), LINE, 0.6) is MissionState.FOLLOWING
+
+
 def test_losing_the_line_end_over_and_over_still_lands() -> None:
     """At a dead end the vehicle re-finds and loses the line's end: the hold must still expire."""
     m = machine()  # lost_hold_s = 2.0, recovered_s = 1.0

@@ -55,7 +55,8 @@ def _speeds(controller: str | ControllerParams, fast: float) -> list[float]:
     return speeds
 
 
-@pytest.mark.parametrize(("preset", "speed_max"), [("simulink", 0.6), ("px4", 12.0)])
+@pytest.mark.parametrize(("preset", "speed_max"), [
+    ("simulink", MinidroneParams().feed_forward_speed_max_m_s), ("px4", 12.0)])
 def test_a_feed_forward_faster_than_the_limit_is_flown_at_the_limit(
         preset: str, speed_max: float) -> None:
     speeds = _speeds(preset, 2.0 * speed_max)
