@@ -350,8 +350,8 @@ PRESETS: dict[str, PilotParams] = {
     "redline": PilotParams(
         algorithm="redline",
         ips=IpsParams(threshold=30, red_dominant=True),
-        planner=PlannerParams(
-            alpha_m_per_px=paper_alpha(0.05), beta_m_per_px=paper_alpha(18e-3)
+        planner=PlannerParams(  # at the setpoint stream's 50 Hz (docs/algorithm.md)
+            period_s=0.02, alpha_m_per_px=paper_alpha(0.05), beta_m_per_px=paper_alpha(18e-3)
         ),
         trajectory=TrajectoryParams(enabled=True),
     ),

@@ -48,10 +48,17 @@ def fly_preset(track: Track, sim: LockstepParams, preset: str, alpha: float | No
     """One mission with the companion's ``preset`` (flying the paper's ``alpha`` if given);
     recorded into the new MCAP file ``log_file`` if given, with ``argv`` as the command line."""
     params = preset_params(preset, alpha)
+    sim = at_planner_rate(sim, params)
     if log_file is None:
         return fly(track, CompanionPilot(Pilot(params, sim.camera.width_px, sim.camera.height_px)),
                    sim)
     return fly_recorded(track, params, sim, log_file, preset=preset, argv=argv)
+
+
+def at_planner_rate(sim: LockstepParams, params: PilotParams) -> LockstepParams:
+    """``sim`` with the pilot called every planner period of the core's ``params``, as
+    ``companion run`` ticks it (docs/algorithm.md, "Redline's trajectory")."""
+    return dataclasses.replace(sim, planner_period_s=params.planner.period_s)
 
 
 def log_file_in(folder: Path | None) -> Path:
@@ -62,6 +69,7 @@ def log_file_in(folder: Path | None) -> Path:
 def fly_recorded(track: Track, params: PilotParams, sim: LockstepParams, log_file: Path, *,
                  preset: str | None = None, argv: list[str] | None = None) -> FlightRecord:
     """Fly one lockstep mission and record it into the MCAP file ``log_file`` (new)."""
+    sim = at_planner_rate(sim, params)
     w, h = sim.camera.width_px, sim.camera.height_px
     recorder = FlightRecorder(log_file, background=False)
     recorder.metadata("redline.flight", flight_info(

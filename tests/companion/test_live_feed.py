@@ -77,7 +77,8 @@ def test_the_path_is_sampled_every_period_and_bounded() -> None:
     times = [p.t_s for p in feed.path]
     assert len(times) == 40
     assert min(np.diff(times)) >= 0.1 - 1e-9
-    assert max(np.diff(times)) < 0.1 + 0.011  # a step every 5 ms (jitter of the recording)
+    period_s = read_flight_log(DATA / "straight.mcap").params.planner.period_s
+    assert max(np.diff(times)) < 0.1 + period_s + 1e-6  # the first step after each 0.1 s
 
 
 def test_a_rejected_frame_is_shown_with_its_error_and_still_raises() -> None:

@@ -62,7 +62,7 @@ def _landing_error_m(log: FlightLog) -> float:
 def test_recorded_flight_replays_bit_for_bit(name: str) -> None:
     report = replay(_log(name))
     assert report.identical, f"{report.first and report.first.describe()}; {REGENERATE}"
-    assert report.summary.steps > 1500 and report.summary.frames > 40  # whole missions, >= 7.5 s
+    assert report.summary.steps > 375 and report.summary.frames > 40  # whole missions, >= 7.5 s
 
 
 def test_straight_run_sees_the_line_ahead_then_the_marker_and_lands_on_it() -> None:

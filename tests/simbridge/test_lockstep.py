@@ -18,7 +18,7 @@ from companion.flightlog import StepCall, read_flight_log
 from companion.replay import replay
 from simbridge.autopilot.telemetry import VehicleTelemetry
 from simbridge.harness.companion_pilot import CompanionPilot
-from simbridge.harness.flights import fly_recorded
+from simbridge.harness.flights import at_planner_rate, fly_recorded
 from simbridge.lockstep.metrics import Metrics, compute_metrics
 from simbridge.lockstep.runner import LockstepParams, PilotOutput, fly
 from simbridge.sensors.camera import CameraParams
@@ -91,7 +91,8 @@ class FrameTimes:
 def test_a_30_hz_camera_flies_the_default_track_with_frames_stamped_at_capture() -> None:
     """30 fps does not divide the 200 Hz step: each frame is taken on the first step at or
     after n / 30 s and the pilot is told that step's time."""
-    sim = LockstepParams(camera=CameraParams(rate_hz=30.0))
+    sim = at_planner_rate(LockstepParams(camera=CameraParams(rate_hz=30.0)),
+                          preset_params(DEFAULT_PRESET))
     pilot = FrameTimes(CompanionPilot(Pilot(preset_params(DEFAULT_PRESET), 160, 120)))
     m = compute_metrics(fly(builtin_track(), pilot, sim))
     assert m.success, m.failure

@@ -8,6 +8,7 @@ import numpy as np
 from companion.core.params import preset
 from companion.core.pilot import Pilot
 from simbridge.harness.companion_pilot import CompanionPilot
+from simbridge.harness.flights import at_planner_rate
 from simbridge.lockstep.metrics import compute_metrics
 from simbridge.lockstep.runner import LockstepParams, fly
 from simbridge.world.track import builtin_track
@@ -15,7 +16,7 @@ from simbridge.world.track import builtin_track
 
 def test_the_default_track_lands_on_the_marker_from_the_centring_height() -> None:
     params = preset("redline")
-    sim = LockstepParams()
+    sim = at_planner_rate(LockstepParams(), params)
     track = builtin_track()
     rec = fly(track, CompanionPilot(Pilot(params, sim.camera.width_px, sim.camera.height_px)),
               sim)
@@ -37,4 +38,4 @@ def test_the_default_track_lands_on_the_marker_from_the_centring_height() -> Non
                        t.marker_height_m + t.marker_descent_slope * (to_marker - 0.05))
     assert sp_height.min() >= t.marker_height_m - 1e-9
     assert np.all(sp_height >= slope - 1e-9)
-    assert sp_height[0] > t.marker_height_m + 0.2  # found off centre: not at the bottom at once
+    assert sp_height[0] > t.marker_height_m + 0.1  # found off centre: not at the bottom at once

@@ -12,6 +12,7 @@ from companion.core.params import preset_params
 from companion.core.pilot import Pilot
 from companion.core.types import Decision, MissionState, Telemetry
 from simbridge.harness.companion_pilot import CompanionPilot
+from simbridge.harness.flights import at_planner_rate
 from simbridge.lockstep.metrics import Metrics, compute_metrics
 from simbridge.lockstep.runner import LockstepParams, fly
 from simbridge.sensors.camera import CameraParams
@@ -30,7 +31,8 @@ class Recording(Pilot):
 
 
 def flight(preset: str, rate_hz: float = 5.0) -> tuple[Metrics, list[Decision]]:
-    sim = LockstepParams(camera=CameraParams(rate_hz=rate_hz))
+    sim = at_planner_rate(LockstepParams(camera=CameraParams(rate_hz=rate_hz)),
+                          preset_params(preset))
     pilot = Recording(preset_params(preset), sim.camera.width_px, sim.camera.height_px)
     pilot.decisions = []
     return compute_metrics(fly(builtin_track(), CompanionPilot(pilot), sim)), pilot.decisions

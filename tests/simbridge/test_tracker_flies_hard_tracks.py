@@ -9,6 +9,7 @@ import pytest
 from companion.core.params import preset
 from companion.core.pilot import Pilot
 from simbridge.harness.companion_pilot import CompanionPilot
+from simbridge.harness.flights import at_planner_rate
 from simbridge.lockstep.metrics import FlightRecord, compute_metrics
 from simbridge.lockstep.runner import LockstepParams, fly
 from simbridge.world.track import Marker, Strip, Track, builtin_track
@@ -17,7 +18,7 @@ SEARCH_HEIGHT_M = preset("redline").tracking.search_height_m
 
 
 def flight(track: Track) -> FlightRecord:
-    sim = LockstepParams()
+    sim = at_planner_rate(LockstepParams(), preset("redline"))
     return fly(track, CompanionPilot(Pilot(preset("redline"), sim.camera.width_px,
                                            sim.camera.height_px)), sim)
 

@@ -37,8 +37,11 @@ def test_json_agrees_with_the_outcome_the_simulator_recorded(
     assert m["track"] == recorded["track"] == name
     for key in ("success", "failure", "frames"):
         assert m[key] == recorded[key], key
-    for key in ("mission_time_s", "landing_error_m", "path_error_mean_m", "path_error_max_m"):
+    for key in ("landing_error_m", "path_error_mean_m", "path_error_max_m"):
         assert m[key] == pytest.approx(recorded[key], abs=1e-3), key
+    # the log has the vehicle at each planner step only: the touch-down within one period
+    period_s = read_flight_log(DATA / f"{name}.mcap").params.planner.period_s
+    assert m["mission_time_s"] == pytest.approx(recorded["mission_time_s"], abs=period_s + 1e-9)
 
 
 def _json(argv: list[str], capsys: pytest.CaptureFixture[str]) -> dict[str, Any]:
