@@ -134,6 +134,10 @@ class Flight:
                               and now - sample.t_s > self.runtime.telemetry_timeout_s):
             if self.phase is _Phase.LANDING:
                 return self._landing(now, None)
+            # PX4's 1 Hz heartbeat may show a failsafe's mode after its position stopped
+            if (self.phase is _Phase.OFFBOARD and not self.precision.asking
+                    and not self.link.in_offboard()):
+                return self._left_offboard()
             if sample is not None and now - sample.t_s <= self.runtime.telemetry_lost_s:
                 self._hold_while_stale(now - sample.t_s)
                 return None
@@ -156,11 +160,15 @@ class Flight:
             return self._stop_drift(drift)
         if self.phase is _Phase.LANDING:
             return self._landing(now, tel)
-        if self.phase is _Phase.OFFBOARD and not self.link.in_offboard():
+        if (self.phase is _Phase.OFFBOARD and not self.precision.asking
+                and not self.link.in_offboard()):
             return self._left_offboard()
         if decision.land:
             code, message = self._why_landing(decision)
-            if self.phase is _Phase.OFFBOARD and self.precision.hand_over(decision):
+            handed = self.precision.hand_over(decision) if self.phase is _Phase.OFFBOARD else False
+            if handed is None:  # asked: the stream holds the last setpoint meanwhile
+                return None
+            if handed:
                 self.streamer.stop()
                 self.landing_for = (code, f"{message} (the autopilot's precision landing)")
                 self._enter(_Phase.LANDING, now)

@@ -18,6 +18,7 @@ import math
 from companion.adapters.vehicle_link import CommandRefused, LinkError, VehicleLink
 from companion.core.pilot import CorePilot
 from companion.core.types import Decision, MissionState, Telemetry
+from companion.runtime.background import BackgroundCommand
 from companion.runtime.params import RuntimeParams
 
 log = logging.getLogger(__name__)
@@ -35,6 +36,7 @@ class PrecisionLanding:
         self.wanted = runtime.precision_landing
         self.active = False  # the autopilot flies the descent
         self.asked = False  # the hand-over is asked once
+        self._request: BackgroundCommand | None = None  # the hand-over, while it waits
         self.marker_ne: tuple[float, float] | None = None  # the newest one sent
         self.sent = 0
         if self.wanted and algorithm != "redline":
@@ -59,15 +61,28 @@ class PrecisionLanding:
             log.info("marker found: sending LANDING_TARGET at the camera's rate")
         self.sent += 1
 
-    def hand_over(self, decision: Decision) -> bool:
-        """At the core's landing on the marker: ask for the precision landing. True: the
-        autopilot has it; False: the companion lands itself (refused: said why)."""
-        if self.asked or not (self.wanted and decision.state is MissionState.LANDING
-                              and self.sent):
-            return False
-        self.asked = True
+    @property
+    def asking(self) -> bool:
+        """The hand-over is asked and the autopilot has not shown its mode yet."""
+        return self._request is not None
+
+    def hand_over(self, decision: Decision) -> bool | None:
+        """At the core's landing on the marker: ask for the precision landing, on a thread of
+        its own (PX4 shows the mode in its next 1 Hz heartbeat; meanwhile the loop goes on and
+        the targets with it). True: the autopilot has it; False: the companion lands itself
+        (refused: said why); None: asked, not answered yet."""
+        if self._request is None:
+            if self.asked or not (self.wanted and decision.state is MissionState.LANDING
+                                  and self.sent):
+                return False
+            self.asked = True
+            self._request = BackgroundCommand("precision landing", self.link.precision_land)
+            return None
+        if not self._request.done():
+            return None
+        request, self._request = self._request, None
         try:
-            self.link.precision_land()
+            request.result()
         except CommandRefused as exc:
             log.error("precision landing refused (%s): the companion lands itself", exc)
             self.wanted = False  # no more LANDING_TARGET

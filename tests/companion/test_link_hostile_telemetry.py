@@ -29,7 +29,7 @@ def test_a_nan_position_from_the_start_is_not_ready(driver: str) -> None:
     with vehicle_and_link(LINKS[driver]) as (vehicle, link):
         vehicle.position = (math.nan, 2.0, -0.5, 0.0, 0.0, 0.0)
         link.connect(5.0)
-        with pytest.raises(NotReady, match="no local position"):
+        with pytest.raises(NotReady, match=r"no position \(no LOCAL_POSITION_NED yet\)"):
             link.wait_ready(2.0)
         assert link.telemetry() is None
 
