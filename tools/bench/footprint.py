@@ -4,8 +4,9 @@ start-up to the first frame processed, against a Raspberry Pi 4's budget.
 Flies the track over MAVLink with ``simbridge serve`` and ``companion run`` as separate
 processes (as a vehicle's companion computer runs it) and measures the companion process:
 
-- peak resident memory: the kernel's high-water mark of its resident set (``ru_maxrss`` of
-  the process when it exits, Linux's ``getrusage``);
+- peak resident memory: the kernel's high-water mark of its resident set (``VmHWM`` of
+  ``/proc/PID/status``, read every 50 ms until it exits; not ``ru_maxrss``, which also counts
+  the pages of the process that forked it, before its exec: a test runner's hundreds of MB);
 - CPU time per frame: its user + system CPU time from the first frame processed to its exit,
   divided by the frames it processed (and the whole run's CPU time too);
 - start-up: from starting the process to the first frame processed (the core's first decision,
@@ -31,7 +32,7 @@ import time
 from pathlib import Path
 from typing import IO, Any
 
-from redline_tools.bench.realtime import free_port
+from redline_tools.bench.realtime import free_port, served
 
 BUDGET_MB = 150.0  # a Raspberry Pi 4 companion's share (README, "Footprint")
 _FIRST_DECISION = "mission - -> "  # companion/runtime/flight.py logs the first state change
@@ -47,6 +48,18 @@ def _cpu_s(pid: int) -> float | None:
     return (int(fields[11]) + int(fields[12])) / _TICKS  # utime, stime: fields 14 and 15
 
 
+def _hwm_mb(pid: int) -> float | None:
+    """The resident set's high-water mark of ``pid`` (MB), None once it has exited."""
+    try:
+        status = Path(f"/proc/{pid}/status").read_text()
+    except OSError:
+        return None
+    for line in status.splitlines():
+        if line.startswith("VmHWM:"):
+            return int(line.split()[1]) / 1024  # kB
+    return None  # a zombie: its memory is gone
+
+
 class _Watch:
     """Reads the companion's log; notes when (and at which CPU time) the first frame was
     processed."""
@@ -58,9 +71,17 @@ class _Watch:
         self.cpu_at_first_frame_s: float | None = None
         self.flight_wall_s: float | None = None  # from the first frame to the end of the log
         self.lines: list[str] = []
+        self.peak_rss_mb: float | None = None
         assert proc.stderr is not None
         self._thread = threading.Thread(target=self._read, args=(proc.stderr,), daemon=True)
         self._thread.start()
+        self._sampler = threading.Thread(target=self._sample, daemon=True)
+        self._sampler.start()
+
+    def _sample(self) -> None:
+        while (mb := _hwm_mb(self.proc.pid)) is not None:  # not poll(): wait4 reaps it
+            self.peak_rss_mb = mb
+            time.sleep(0.05)
 
     def _read(self, stream: IO[str]) -> None:
         for line in stream:
@@ -72,6 +93,7 @@ class _Watch:
 
     def join(self) -> None:
         self._thread.join(timeout=10)
+        self._sampler.join(timeout=10)
         if self.first_frame_s is not None:
             self.flight_wall_s = time.time() - self.started - self.first_frame_s
 
@@ -81,18 +103,7 @@ def measure(track: str, driver: str, extra: list[str]) -> dict[str, Any] | None:
     port, video = free_port(socket.SOCK_DGRAM), free_port()
     with tempfile.TemporaryDirectory() as tmp:
         summary = Path(tmp) / "summary.json"
-        sim = subprocess.Popen(
-            [sys.executable, "-m", "simbridge", "serve", "--mavlink", f"udpout:127.0.0.1:{port}",
-             "--no-gcs", "--video-port", str(video), "--track", track],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        try:
-            deadline = time.monotonic() + 30
-            while time.monotonic() < deadline:
-                try:
-                    socket.create_connection(("127.0.0.1", video), timeout=0.2).close()
-                    break
-                except OSError:
-                    time.sleep(0.1)
+        with served(track, port, video):
             print("flying on the wall clock...", file=sys.stderr)
             started = time.time()
             proc = subprocess.Popen(
@@ -104,9 +115,6 @@ def measure(track: str, driver: str, extra: list[str]) -> dict[str, Any] | None:
             _, status, usage = os.wait4(proc.pid, 0)
             proc.returncode = os.waitstatus_to_exitcode(status)
             watch.join()
-        finally:
-            sim.terminate()
-            sim.wait(timeout=10)
         if not summary.exists() or watch.first_frame_s is None:
             print(f"companion run failed (exit {proc.returncode}):\n"
                   f"{''.join(watch.lines[-30:])}", file=sys.stderr)
@@ -120,7 +128,7 @@ def measure(track: str, driver: str, extra: list[str]) -> dict[str, Any] | None:
         "driver": driver,
         "frames": frames,
         "mission_time_s": data.get("mission_time_s"),
-        "peak_rss_mb": usage.ru_maxrss / 1024,  # Linux: kilobytes
+        "peak_rss_mb": watch.peak_rss_mb,
         "budget_mb": BUDGET_MB,
         "cpu_total_s": cpu,
         "cpu_flight_s": flight_cpu,

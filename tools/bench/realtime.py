@@ -11,12 +11,14 @@ the setpoint stream (mean, standard deviation, max).
 from __future__ import annotations
 
 import argparse
+import contextlib
 import json
 import socket
 import subprocess
 import sys
 import tempfile
 import time
+from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
@@ -28,6 +30,29 @@ def free_port(kind: int = socket.SOCK_STREAM) -> int:
         return int(s.getsockname()[1])
 
 
+@contextlib.contextmanager
+def served(track: str, port: int, video: int) -> Iterator[subprocess.Popen[bytes]]:
+    """``simbridge serve`` (PX4 persona) flying ``track``, sending MAVLink to udp ``port`` and
+    video on ``video``: up once its video server accepts connections (30 s at most), stopped
+    when the block ends."""
+    sim = subprocess.Popen(
+        [sys.executable, "-m", "simbridge", "serve", "--mavlink", f"udpout:127.0.0.1:{port}",
+         "--no-gcs", "--video-port", str(video), "--track", track],
+        stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        deadline = time.monotonic() + 30
+        while time.monotonic() < deadline:
+            try:
+                socket.create_connection(("127.0.0.1", video), timeout=0.2).close()
+                break
+            except OSError:
+                time.sleep(0.1)
+        yield sim
+    finally:
+        sim.terminate()
+        sim.wait(timeout=10)
+
+
 def fly(track: str, driver: str = "pymavlink", companion_args: tuple[str, ...] = ()
         ) -> dict[str, Any] | None:
     """One flight of ``simbridge serve`` + ``companion run COMPANION_ARGS`` on 127.0.0.1; what
@@ -35,27 +60,13 @@ def fly(track: str, driver: str = "pymavlink", companion_args: tuple[str, ...] =
     port, video = free_port(socket.SOCK_DGRAM), free_port(socket.SOCK_STREAM)
     with tempfile.TemporaryDirectory() as tmp:
         summary = Path(tmp) / "summary.json"
-        sim = subprocess.Popen(
-            [sys.executable, "-m", "simbridge", "serve", "--mavlink", f"udpout:127.0.0.1:{port}",
-             "--no-gcs", "--video-port", str(video), "--track", track],
-            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-        try:
-            deadline = time.monotonic() + 20
-            while time.monotonic() < deadline:
-                try:
-                    socket.create_connection(("127.0.0.1", video), timeout=0.2).close()
-                    break
-                except OSError:
-                    time.sleep(0.1)
+        with served(track, port, video):
             print("flying on the wall clock...", file=sys.stderr)
             run = subprocess.run(
                 [sys.executable, "-m", "companion.cli", "run", "--connect",
                  f"udpin:127.0.0.1:{port}", "--driver", driver, "--no-log",
                  "--summary-json", str(summary), *companion_args],
                 capture_output=True, text=True, timeout=300)
-        finally:
-            sim.terminate()
-            sim.wait(timeout=10)
         if not summary.exists():
             print(f"companion run failed (exit {run.returncode}):\n{run.stderr[-2000:]}",
                   file=sys.stderr)
