@@ -19,9 +19,9 @@ from simbridge.mavlink.fault_injection import (
     CommandFaults,
     FaultInjection,
 )
-from tests.support.persona_sim import AUTO_LAND, AUTO_LOITER, OFFBOARD, Sim
+from tests.support.persona_sim import AUTO_LAND, AUTO_LOITER, GUIDED, OFFBOARD, Sim
 
-GUIDED, LOITER, ALT_HOLD, LAND = 4, 5, 2, 9
+LOITER, ALT_HOLD, LAND = 5, 2, 9
 POSCTL = 3 << 16
 
 
@@ -46,18 +46,7 @@ def _streaming(persona: str, fault: str) -> Sim:
 def _offboard(sim: Sim) -> None:
     """Arm (at sim.t = 0), take off and fly offboard / guided over the take-off point until
     sim.t = 4 s."""
-    if sim.persona.name == "ardupilot":
-        assert sim.command(mav.MAV_CMD_DO_SET_MODE, 1, GUIDED) == 0
-        assert sim.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
-        assert sim.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 1.1) == 0
-        sim.run(2.5)
-    else:
-        assert sim.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
-        assert sim.command(mav.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7) == 0
-        sim.run(2.5)
-        sim.stream_setpoints(1.2, (0.0, 0.0, -1.1))
-        assert sim.command(mav.MAV_CMD_DO_SET_MODE, 1, 6) == 0
-    sim.stream_setpoints(4.0 - sim.t, (0.0, 0.0, -1.1))
+    sim.fly_offboard()
     assert sim.ap.mode is FlightMode.OFFBOARD
 
 

@@ -22,7 +22,7 @@ from tests.support.persona_sim import Sim
 
 TARGET = (0.30, -0.20, 0.0)  # NED, m: 36 cm from where the vehicle hovers
 PRECLAND = (4 << 16) | (9 << 24)  # AUTO.PRECLAND
-GUIDED, LAND = 4, 9
+LAND = 9  # ArduPilot Copter's custom mode
 
 
 def _hovering(persona: str, *params: tuple[str, float]) -> Sim:
@@ -30,18 +30,7 @@ def _hovering(persona: str, *params: tuple[str, float]) -> Sim:
     sim = Sim(persona)
     for name, value in params:
         sim.persona.params.set_value(name, value)
-    if persona == "ardupilot":
-        assert sim.command(mav.MAV_CMD_DO_SET_MODE, 1, GUIDED) == 0
-        assert sim.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
-        assert sim.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 1.1) == 0
-        sim.run(2.5)
-    else:
-        assert sim.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
-        assert sim.command(mav.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7) == 0
-        sim.run(2.5)
-        sim.stream_setpoints(1.2, (0.0, 0.0, -1.1))
-        assert sim.command(mav.MAV_CMD_DO_SET_MODE, 1, 6) == 0
-    sim.stream_setpoints(4.0 - sim.t, (0.0, 0.0, -1.1))
+    sim.fly_offboard()
     return sim
 
 

@@ -3,6 +3,8 @@ link, stepped on simulated time, for the persona tests."""
 
 from __future__ import annotations
 
+import math
+
 from pymavlink.dialects.v20 import all as mav
 
 from simbridge.autopilot.autopilot import Autopilot
@@ -18,6 +20,7 @@ from tests.support.mavlink_loopback import LoopbackLink
 CLIENT = (255, 190)  # a GCS-like client: sysid 255, compid 190
 AUTO_LOITER, AUTO_TAKEOFF, OFFBOARD, AUTO_LAND = 50593792, 33816576, 393216, 100925440
 URL = "http://127.0.0.1:8090/stream.mjpg"
+GUIDED = 4  # ArduPilot Copter's custom mode
 
 
 class Sim:
@@ -97,3 +100,19 @@ class Sim:
             count[0] += 1
 
         self.run(seconds, sp)
+
+    def fly_offboard(self) -> None:
+        """Arm (at t = 0), take off and fly offboard / guided at 1.1 m over the take-off point
+        until t = 4 s."""
+        if self.persona.name == "ardupilot":
+            assert self.command(mav.MAV_CMD_DO_SET_MODE, 1, GUIDED) == 0
+            assert self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+            assert self.command(mav.MAV_CMD_NAV_TAKEOFF, 0, 0, 0, 0, 0, 0, 1.1) == 0
+            self.run(2.5)
+        else:
+            assert self.command(mav.MAV_CMD_COMPONENT_ARM_DISARM, 1) == 0
+            assert self.command(mav.MAV_CMD_NAV_TAKEOFF, *[math.nan] * 7) == 0
+            self.run(2.5)
+            self.stream_setpoints(1.2, (0.0, 0.0, -1.1))
+            assert self.command(mav.MAV_CMD_DO_SET_MODE, 1, 6) == 0
+        self.stream_setpoints(4.0 - self.t, (0.0, 0.0, -1.1))
